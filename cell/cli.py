@@ -1,0 +1,131 @@
+"""The ``cell`` command line.
+
+User mistakes (bad configs, missing files, unknown drivers) print one line naming the problem and
+exit 2, never a traceback. Sim-only tools import the sim backend lazily, so the controller's own
+commands never load it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cell.config import CellConfig, load_config
+from cell.hardware import build_drivers, connected
+from drivers.errors import CellError, ConfigError
+
+EXIT_USER_ERROR = 2
+
+
+def _sim_parts(config: CellConfig) -> tuple[Any, Any]:
+    """The sim world and camera of a simulated cell, or a ConfigError naming what is missing."""
+    from drivers.sim import SimKinectCamera, SimWorld  # sim tools only
+
+    drivers = build_drivers(config)
+    if not isinstance(drivers.world, SimWorld):
+        raise ConfigError(
+            config.path, "world.driver", "this command needs a simulated cell (driver: sim_world)"
+        )
+    if not isinstance(drivers.camera, SimKinectCamera):
+        raise ConfigError(
+            config.path, "camera.driver", "this command needs the sim camera (driver: sim_kinect)"
+        )
+    return drivers, drivers.world
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    print(yaml.safe_dump(config.resolved(), sort_keys=False), end="")
+    print(f"# {config.path}: valid", file=sys.stderr)
+    return 0
+
+
+def cmd_world_show(args: argparse.Namespace) -> int:
+    from drivers.sim.tools import scene_picture
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+
+    async def run() -> None:
+        async with connected(drivers):
+            record = await scene_picture(world, drivers.camera, args.seed, Path(args.out))
+            print(
+                f"{args.out}: seed {args.seed}, {record.kind} scene of {len(record.objects)} objects "
+                f"({', '.join(o.name for o in record.objects)})"
+            )
+
+    asyncio.run(run())
+    return 0
+
+
+def cmd_bench_world(args: argparse.Namespace) -> int:
+    from drivers.sim.tools import bench_world
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+
+    async def run() -> dict[str, Any]:
+        async with connected(drivers):
+            return await bench_world(world, drivers.camera, args.repeats)
+
+    result = {"benchmark": "world", "config": str(config.path), **asyncio.run(run())}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(json.dumps(result, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cell", description="pickcell: pick-and-place cell controller")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="-v for INFO, -vv for DEBUG logs")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    check = sub.add_parser("check", help="validate a cell config and print it resolved")
+    check.add_argument("config", type=Path)
+    check.set_defaults(func=cmd_check)
+
+    world = sub.add_parser("world", help="simulated world tools").add_subparsers(
+        dest="world_command", required=True
+    )
+    show = world.add_parser("show", help="write RGB | depth | segmentation of a seeded scene")
+    show.add_argument("config", type=Path)
+    show.add_argument("--seed", type=int, default=0)
+    show.add_argument("--out", type=Path, default=Path("scene.png"))
+    show.set_defaults(func=cmd_world_show)
+
+    bench = sub.add_parser("bench", help="benchmarks (print JSON)").add_subparsers(
+        dest="bench_command", required=True
+    )
+    bench_world = bench.add_parser("world", help="scene generation, settling and camera capture times")
+    bench_world.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    bench_world.add_argument("--repeats", type=int, default=5)
+    bench_world.add_argument("--json", action="store_true", help="one JSON line")
+    bench_world.set_defaults(func=cmd_bench_world)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except CellError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

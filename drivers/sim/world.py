@@ -1,0 +1,327 @@
+"""The one owner of the PyBullet client: cell geometry, physics stepping and the sim clock.
+
+Other sim drivers (camera, later arm and gripper) attach to a :class:`SimWorld` and never connect
+to PyBullet themselves. Time in simulation is ``SimWorld.now``: the physics step count times the
+fixed step, so runs are repeatable whatever the host's speed.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import pybullet_data
+from pydantic import Field
+
+from drivers.base import World
+from drivers.errors import DriverError
+from drivers.params import StrictParams
+from drivers.registry import DriverContext
+from drivers.sim.bullet import p
+from drivers.sim.ground_truth import GroundTruth
+from drivers.sim.objects import OBJECT_CLASSES, ObjectClass, ObjectSpec
+
+log = logging.getLogger(__name__)
+
+Vec2 = tuple[float, float]
+
+
+class BinParams(StrictParams):
+    """An open box on the table. Sizes are inner dimensions [m]."""
+
+    center: Vec2 = Field(description="xy of the bin floor's centre in the world [m]")
+    inner_size: Vec2 = (0.40, 0.30)
+    wall_height: float = Field(0.10, gt=0.0, le=0.5)
+    wall_thickness: float = Field(0.01, gt=0.0, le=0.1)
+    floor_thickness: float = Field(0.01, gt=0.0, le=0.1)
+    rgba: tuple[float, float, float, float] = (0.55, 0.55, 0.6, 1.0)
+
+
+class SceneParams(StrictParams):
+    """Default scene; ``cell`` commands may override kind, count and seed."""
+
+    kind: Literal["single", "pile", "packed"] = "pile"
+    objects: int = Field(8, ge=1, le=200)
+    classes: tuple[ObjectClass, ...] = OBJECT_CLASSES
+    max_grasp_width: float = Field(
+        0.075, gt=0.005, le=0.3, description="gripper opening an object must fit across [m]"
+    )
+    size_range: Vec2 = Field((0.035, 0.10), description="range of an object's longest side [m]")
+    drop_height: float = Field(0.12, ge=0.0, le=1.0, description="above the bin floor [m]")
+    settle_timeout_s: float = Field(6.0, gt=0.0, description="sim time allowed to come to rest [s]")
+    box_size: tuple[float, float, float] = Field(
+        (0.055, 0.04, 0.03), description="packed scenes: the similar boxes' extents [m]"
+    )
+
+
+class SimWorldParams(StrictParams):
+    time_step: float = Field(1.0 / 240.0, gt=0.0, le=0.02, description="physics step [s]")
+    solver_iterations: int = Field(50, ge=1, le=1000)
+    gui: bool = False
+    table_size: tuple[float, float, float] = (1.6, 1.6, 0.05)
+    pick_bin: BinParams = BinParams(center=(0.45, -0.25))
+    place_bin: BinParams = BinParams(center=(0.45, 0.30), inner_size=(0.30, 0.25))
+    scene: SceneParams = SceneParams()
+
+
+@dataclass(frozen=True)
+class BinGeometry:
+    """Where a bin is, for ground truth and scene generation."""
+
+    center: Vec2
+    inner_size: Vec2
+    wall_height: float
+    floor_z: float  # top of the bin's floor [m]
+
+
+@dataclass
+class SpawnedObject:
+    body_id: int
+    spec: ObjectSpec
+
+
+@dataclass
+class _Mesh:
+    extents: np.ndarray  # unscaled AABB extents (3,) [m]
+    centre_offset: np.ndarray
+
+
+class SimWorld(World):
+    """PyBullet cell: table top at z = 0, a pick bin and a place bin on it."""
+
+    kind: ClassVar[str] = "world"
+    Params: ClassVar[type[StrictParams]] = SimWorldParams
+
+    def __init__(self, name: str, params: SimWorldParams) -> None:
+        super().__init__(name)
+        self.params = params
+        self.client = -1
+        self.steps = 0
+        self.scene_objects: list[SpawnedObject] = []
+        self.table_id = -1
+        self.bin_ids: list[list[int]] = []
+        self._reset_hooks: list[Callable[[], None]] = []
+        self._mesh_cache: dict[str, _Mesh] = {}
+
+    @classmethod
+    def from_params(cls, name: str, params: Any, context: DriverContext) -> SimWorld:
+        return cls(name=name, params=params)
+
+    # --- lifecycle -------------------------------------------------------------------------
+
+    async def _connect(self) -> None:
+        self.connect()
+
+    async def _disconnect(self) -> None:
+        if self.client >= 0:
+            p.disconnect(physicsClientId=self.client)
+            self.client = -1
+
+    def connect(self) -> None:
+        """Start PyBullet (DIRECT, or GUI when asked and a display exists) and build the cell."""
+        if self.client >= 0:
+            return
+        mode = p.GUI if self.params.gui else p.DIRECT
+        self.client = p.connect(mode)
+        if self.client < 0:
+            raise DriverError(self.name, "PyBullet could not connect (no display for --gui?)")
+        self._ready = True
+        self._build()
+
+    def _build(self) -> None:
+        c = self.client
+        p.resetSimulation(physicsClientId=c)
+        p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self.params.time_step,
+            numSolverIterations=self.params.solver_iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=c,
+        )
+        self.steps = 0
+        self.scene_objects = []
+        sx, sy, sz = self.params.table_size
+        self.table_id = self._static_box((0.3, 0.0, -sz / 2), (sx / 2, sy / 2, sz / 2), (0.75, 0.68, 0.55, 1))
+        self.bin_ids = [self._bin(self.params.pick_bin), self._bin(self.params.place_bin)]
+        for hook in self._reset_hooks:
+            hook()
+
+    def _static_box(
+        self,
+        centre: tuple[float, float, float],
+        half: tuple[float, float, float],
+        rgba: tuple[float, ...],
+    ) -> int:
+        c = self.client
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=c)
+        body = int(p.createMultiBody(0.0, col, vis, centre, physicsClientId=c))
+        p.changeDynamics(body, -1, lateralFriction=0.6, physicsClientId=c)
+        return body
+
+    def _bin(self, b: BinParams) -> list[int]:
+        (cx, cy), (lx, ly), t, h, f = (
+            b.center,
+            b.inner_size,
+            b.wall_thickness,
+            b.wall_height,
+            b.floor_thickness,
+        )
+        parts = [self._static_box((cx, cy, f / 2), (lx / 2 + t, ly / 2 + t, f / 2), b.rgba)]
+        for sign in (-1, 1):
+            parts.append(
+                self._static_box(
+                    (cx + sign * (lx / 2 + t / 2), cy, f + h / 2),
+                    (t / 2, ly / 2 + t, h / 2),
+                    b.rgba,
+                )
+            )
+            parts.append(
+                self._static_box(
+                    (cx, cy + sign * (ly / 2 + t / 2), f + h / 2), (lx / 2, t / 2, h / 2), b.rgba
+                )
+            )
+        return parts
+
+    def on_reset(self, hook: Callable[[], None]) -> None:
+        """Call ``hook`` after every rebuild (drivers re-create their bodies there)."""
+        self._reset_hooks.append(hook)
+
+    # --- geometry --------------------------------------------------------------------------
+
+    @property
+    def table_top_z(self) -> float:
+        return 0.0
+
+    def _geometry(self, b: BinParams) -> BinGeometry:
+        return BinGeometry(b.center, b.inner_size, b.wall_height, b.floor_thickness)
+
+    @property
+    def pick_bin(self) -> BinGeometry:
+        return self._geometry(self.params.pick_bin)
+
+    @property
+    def place_bin(self) -> BinGeometry:
+        return self._geometry(self.params.place_bin)
+
+    # --- time ------------------------------------------------------------------------------
+
+    @property
+    def now(self) -> float:
+        """Sim time since the last rebuild [s]."""
+        return self.steps * self.params.time_step
+
+    def step(self, n: int = 1) -> None:
+        """Advance physics by ``n`` fixed steps."""
+        self._require_ready("step")
+        for _ in range(n):
+            p.stepSimulation(physicsClientId=self.client)
+        self.steps += n
+
+    def advance(self, seconds: float) -> None:
+        """Advance physics by ``seconds`` [s], rounded up to whole steps."""
+        self.step(max(0, int(np.ceil(seconds / self.params.time_step - 1e-9))))
+
+    # --- objects ---------------------------------------------------------------------------
+
+    def spawn(self, spec: ObjectSpec, xyz: np.ndarray, quat_xyzw: np.ndarray) -> int:
+        """Create ``spec`` at a pose; returns the body id."""
+        c = self.client
+        if spec.shape == "urdf":
+            mesh = self._mesh(spec.urdf)
+            longest = float(mesh.extents.max())
+            scale = spec.size[0] / longest
+            middle = float(np.sort(mesh.extents)[1]) * scale
+            if middle > spec.size[1]:
+                # With its middle extent within the opening, every resting pose shows the gripper
+                # at least one horizontal width it can span.
+                scale *= spec.size[1] / middle
+            body = int(p.loadURDF(spec.urdf, xyz, quat_xyzw, globalScaling=scale, physicsClientId=c))
+            p.changeVisualShape(body, -1, rgbaColor=spec.rgba, physicsClientId=c)
+        else:
+            kwargs: dict[str, Any]
+            if spec.shape == "box":
+                kwargs = {"halfExtents": [s / 2 for s in spec.size]}
+                shape = p.GEOM_BOX
+            elif spec.shape == "cylinder":
+                kwargs = {"radius": spec.size[0], "height": spec.size[1]}
+                shape = p.GEOM_CYLINDER
+            else:
+                kwargs = {"radius": spec.size[0]}
+                shape = p.GEOM_SPHERE
+            col = p.createCollisionShape(shape, physicsClientId=c, **kwargs)
+            vis_kwargs = dict(kwargs)
+            if "height" in vis_kwargs:
+                vis_kwargs["length"] = vis_kwargs.pop("height")
+            vis = p.createVisualShape(shape, rgbaColor=spec.rgba, physicsClientId=c, **vis_kwargs)
+            body = int(p.createMultiBody(spec.mass, col, vis, xyz, quat_xyzw, physicsClientId=c))
+        p.changeDynamics(
+            body,
+            -1,
+            mass=spec.mass,
+            lateralFriction=0.8,
+            spinningFriction=0.001,
+            rollingFriction=0.0005,
+            restitution=0.05,
+            physicsClientId=c,
+        )
+        self.scene_objects.append(SpawnedObject(body, spec))
+        return body
+
+    def remove(self, body_id: int) -> None:
+        p.removeBody(body_id, physicsClientId=self.client)
+        self.scene_objects = [o for o in self.scene_objects if o.body_id != body_id]
+
+    def _mesh(self, urdf: str) -> _Mesh:
+        if urdf not in self._mesh_cache:
+            c = self.client
+            body = p.loadURDF(urdf, [0, 0, 5], physicsClientId=c)
+            lo, hi = (np.asarray(v) for v in p.getAABB(body, physicsClientId=c))
+            p.removeBody(body, physicsClientId=c)
+            self._mesh_cache[urdf] = _Mesh(hi - lo, (hi + lo) / 2 - np.array([0, 0, 5]))
+        return self._mesh_cache[urdf]
+
+    def object_speeds(self) -> np.ndarray:
+        """(N,) linear and (N,) angular speeds of the scene's objects, stacked as (2, N)."""
+        c = self.client
+        v = [p.getBaseVelocity(o.body_id, physicsClientId=c) for o in self.scene_objects]
+        lin = np.array([np.linalg.norm(a) for a, _ in v]) if v else np.zeros(0)
+        ang = np.array([np.linalg.norm(b) for _, b in v]) if v else np.zeros(0)
+        return np.vstack([lin, ang])
+
+    def settle(self, timeout_s: float, lin_tol: float = 0.005, ang_tol: float = 0.2) -> float:
+        """Step until every object rests for 0.1 s, or ``timeout_s`` passes; returns sim seconds."""
+        start = self.now
+        calm_steps = 0
+        need = max(1, int(0.1 / self.params.time_step))
+        check_every = 8
+        while self.now - start < timeout_s:
+            self.step(check_every)
+            speeds = self.object_speeds()
+            if speeds.size == 0 or (speeds[0].max() < lin_tol and speeds[1].max() < ang_tol):
+                calm_steps += check_every
+                if calm_steps >= need:
+                    break
+            else:
+                calm_steps = 0
+        return self.now - start
+
+    def ground_truth_location(self, body_id: int) -> str:
+        """Where one object is (pick_bin, place_bin, dropped, elsewhere): ground truth."""
+        for truth in GroundTruth(self).objects():
+            if truth.body_id == body_id:
+                return truth.location
+        raise DriverError(self.name, f"no object with body id {body_id} in the scene")
+
+    def ground_truth(self) -> GroundTruth:
+        """Ground truth of the current scene: for scorers and tests, never for the controller."""
+        return GroundTruth(self)
+
+    def rebuild(self) -> None:
+        """Reset physics to the empty cell (objects gone, clock at zero)."""
+        self._require_ready("rebuild")
+        self._build()

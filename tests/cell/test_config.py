@@ -1,0 +1,139 @@
+"""Config errors name the file, the key path and the reason, and the CLI shows no traceback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from cell.cli import main
+from cell.config import load_config
+from drivers.errors import ConfigError
+from tests.conftest import UR5_SIM
+
+
+def write_variant(tmp_path: Path, edit: dict, drop: tuple[str, ...] = ()) -> Path:
+    """A copy of ur5_sim.yaml with nested keys replaced (``{"camera.noise.enabled": x}``)."""
+    data = yaml.safe_load(UR5_SIM.read_text())
+    for dotted, value in edit.items():
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        node[leaf] = value
+    for dotted in drop:
+        *parents, leaf = dotted.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        del node[leaf]
+    path = tmp_path / "cell.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_default_config_is_valid() -> None:
+    config = load_config(UR5_SIM)
+    assert config.cell_id == "ur5-sim"
+    assert set(config.drivers) == {"world", "camera"}
+    assert config.resolved()["camera"]["noise"]["axial_base_m"] == pytest.approx(0.0012)
+
+
+def test_misspelled_nested_key_names_file_key_and_suggestion(tmp_path: Path) -> None:
+    data = yaml.safe_load(UR5_SIM.read_text())
+    data["camera"]["noise"]["dropout_rat"] = data["camera"]["noise"].pop("dropout_rate")
+    path = tmp_path / "cell.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.file == path
+    assert info.value.key == "camera.noise.dropout_rat"
+    assert str(info.value).startswith(
+        f"{path}: camera.noise.dropout_rat: unknown key; did you mean 'dropout_rate'?"
+    )
+
+
+def test_misspelled_top_level_key(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"cel_id": "x"}, drop=("cell_id",))
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.key == "cel_id"
+    assert info.value.reason.startswith("unknown key; did you mean 'cell_id'?")
+
+
+def test_wrong_type_names_key_and_value(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"camera.horizontal_fov_deg": "wide"})
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.key == "camera.horizontal_fov_deg"
+    assert "valid number" in info.value.reason and "'wide'" in info.value.reason
+
+
+def test_out_of_range_value_is_refused(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"camera.noise.dropout_rate": 1.5})
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.key == "camera.noise.dropout_rate"
+    assert "less than or equal to 1" in info.value.reason
+
+
+def test_list_index_appears_in_key_path(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"world.pick_bin.center": [0.4, "left"]})
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.key == "world.pick_bin.center[1]"
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    path = tmp_path / "nope.yaml"
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value) == f"{path}: config file not found"
+
+
+def test_invalid_yaml_gives_line(tmp_path: Path) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("cell_id: a\ncamera: [unclosed\n")
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert "invalid YAML: line" in info.value.reason
+
+
+def test_unknown_driver_lists_known_ones(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"camera.driver": "sim_kinnect"})
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.key == "camera.driver"
+    assert info.value.reason.startswith("unknown driver 'sim_kinnect'; known camera drivers:")
+    assert "sim_kinect" in info.value.reason
+
+
+def test_driver_of_wrong_kind_is_refused(tmp_path: Path) -> None:
+    path = write_variant(tmp_path, {"camera.driver": "sim_world"})
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert info.value.reason == "driver 'sim_world' is a world driver, not a camera"
+
+
+def test_cli_check_ok_prints_resolved_config(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", str(UR5_SIM)]) == 0
+    out = yaml.safe_load(capsys.readouterr().out)
+    assert out["camera"]["driver"] == "sim_kinect"
+    assert out["world"]["scene"]["objects"] == 8
+
+
+def test_cli_check_bad_key_exits_nonzero_with_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = yaml.safe_load(UR5_SIM.read_text())
+    data["camera"]["widht"] = 640
+    path = tmp_path / "typo.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        f"error: {path}: camera.widht: unknown key; did you mean 'width'? "
+        "(allowed: calibration_error, far_m, height, horizontal_fov_deg, near_m, noise, pose, seed, width)"
+    ]
+    assert "Traceback" not in err

@@ -1,0 +1,92 @@
+"""Scene generation is seeded and deterministic, and leaves every object at rest in the pick bin."""
+
+from __future__ import annotations
+
+import asyncio
+
+import cv2
+import numpy as np
+import pytest
+
+from cell.config import load_config
+from cell.hardware import CellDrivers
+from drivers.sim import SimKinectCamera, SimWorld, generate_scene
+from drivers.sim.world import SimWorldParams
+from tests.conftest import UR5_SIM
+
+
+def make_world() -> SimWorld:
+    params = load_config(UR5_SIM).drivers["world"].params
+    assert isinstance(params, SimWorldParams)
+    world = SimWorld("world", params)
+    world.connect()
+    return world
+
+
+def poses(world: SimWorld) -> np.ndarray:
+    truth = world.ground_truth().objects()
+    return np.array([np.concatenate([o.position, o.orientation]) for o in truth])
+
+
+@pytest.mark.parametrize(("kind", "count"), [("single", 1), ("pile", 8), ("packed", 40)])
+def test_same_seed_gives_same_poses_in_fresh_worlds(kind: str, count: int) -> None:
+    a, b = make_world(), make_world()
+    generate_scene(a, 11, kind, count)  # type: ignore[arg-type]
+    generate_scene(b, 11, kind, count)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(poses(a), poses(b))
+
+
+def test_same_seed_after_other_scenes_gives_same_poses() -> None:
+    world = make_world()
+    first = generate_scene(world, 5)
+    before = poses(world)
+    generate_scene(world, 6)
+    generate_scene(world, 7, "packed", 12)
+    again = generate_scene(world, 5)
+    assert [o.name for o in first.objects] == [o.name for o in again.objects]
+    np.testing.assert_array_equal(before, poses(world))
+
+
+def test_different_seeds_differ() -> None:
+    world = make_world()
+    generate_scene(world, 1)
+    one = poses(world)
+    generate_scene(world, 2)
+    two = poses(world)
+    assert one.shape != two.shape or not np.allclose(one, two)
+
+
+@pytest.mark.parametrize(
+    ("kind", "count", "seeds"),
+    [("single", 1, range(4)), ("pile", 8, range(4)), ("packed", 40, range(2))],
+)
+def test_every_object_rests_inside_the_pick_bin(kind: str, count: int, seeds: range) -> None:
+    world = make_world()
+    for seed in seeds:
+        record = generate_scene(world, seed, kind, count)  # type: ignore[arg-type]
+        truth = world.ground_truth().objects()
+        assert len(truth) == len(record.objects) == count
+        assert {o.location for o in truth} == {"pick_bin"}
+        assert max(o.speed for o in truth) < 0.02
+        classes = {o.object_class for o in truth}
+        assert classes <= {"box", "round", "complex"}
+
+
+def test_every_object_seen_from_above_fits_the_gripper_across(sim_cell: CellDrivers) -> None:
+    world, cam = sim_cell.world, sim_cell.camera
+    assert isinstance(world, SimWorld) and isinstance(cam, SimKinectCamera)
+    limit = world.params.scene.max_grasp_width
+    for seed in range(3):
+        generate_scene(world, seed, "pile", 8)
+        frame = asyncio.run(cam.capture())
+        seg = cam.last_segmentation
+        assert seg is not None
+        for obj in world.scene_objects:
+            mask = (seg == obj.body_id).astype(np.uint8)
+            if mask.sum() < 30:  # hidden under others
+                continue
+            points = cv2.findNonZero(mask)
+            (_, _), (w, h), _ = cv2.minAreaRect(points)
+            depth = float(np.nanmedian(frame.depth[mask.astype(bool)]))
+            width_m = min(w, h) * depth / cam.intrinsics.fx
+            assert width_m <= limit, (seed, obj.spec.name, width_m)
