@@ -84,6 +84,82 @@ def cmd_bench_world(args: argparse.Namespace) -> int:
     return 0
 
 
+async def _empty_bin_background(world: Any, camera: Any, config: CellConfig, frames: int = 3) -> Any:
+    """Background model from ``frames`` captures of the empty sim cell."""
+    from perception.background import make_background
+
+    world.rebuild()
+    return make_background([await camera.capture() for _ in range(frames)], config.perception.background)
+
+
+def cmd_detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    from drivers.sim import generate_scene
+    from perception.pipeline import GraspDetector
+    from perception.report import detection_json
+    from perception.viz import annotate
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    out = Path(args.out)
+
+    async def run() -> None:
+        async with connected(drivers):
+            drivers.camera.reseed(args.seed)
+            detector = GraspDetector(
+                config.perception, await _empty_bin_background(world, drivers.camera, config)
+            )
+            generate_scene(world, args.seed, count=args.objects)
+            frame = await drivers.camera.capture()
+            detection = detector.detect(frame)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(out), annotate(frame, detection))
+            out.with_suffix(".json").write_text(json.dumps(detection_json(detection), indent=2))
+            best = f"best {detection.grasps[0].rect.source} grasp" if detection.grasps else detection.reason
+            print(
+                f"{out}: {len(detection.regions)} regions, {len(detection.grasps)} valid grasps, "
+                f"{len(detection.rejected)} rejected; {best}; grasps in {out.with_suffix('.json')}"
+            )
+
+    asyncio.run(run())
+    return 0
+
+
+def cmd_bench_perception(args: argparse.Namespace) -> int:
+    import cv2
+
+    from drivers.sim import generate_scene
+    from drivers.sim.scene import SceneKind
+    from perception.bench import bench_perception
+
+    cv2.setNumThreads(1)  # the target is one core; NumPy here runs single-threaded
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    counts: dict[int, SceneKind] = {1: "single", 4: "pile", 8: "pile", 16: "pile", 40: "packed"}
+
+    async def frames() -> tuple[Any, dict[int, list[Any]]]:
+        async with connected(drivers):
+            background = await _empty_bin_background(world, drivers.camera, config)
+            by_count: dict[int, list[Any]] = {}
+            for count, kind in counts.items():
+                by_count[count] = []
+                for seed in range(args.scenes):
+                    generate_scene(world, seed, kind, count)
+                    by_count[count].append(await drivers.camera.capture())
+            return background, by_count
+
+    background, by_count = asyncio.run(frames())
+    result = {
+        "benchmark": "perception",
+        "config": str(config.path),
+        "threads": "1 (NumPy/OpenCV calls on the calling thread)",
+        **bench_perception(by_count, config.perception, background, args.repeats),
+    }
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cell", description="pickcell: pick-and-place cell controller")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="-v for INFO, -vv for DEBUG logs")
@@ -110,6 +186,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench_world.add_argument("--repeats", type=int, default=5)
     bench_world.add_argument("--json", action="store_true", help="one JSON line")
     bench_world.set_defaults(func=cmd_bench_world)
+    bench_perc = bench.add_parser("perception", help="frame-to-ranked-grasps latency by object count")
+    bench_perc.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    bench_perc.add_argument("--scenes", type=int, default=4, help="seeded scenes per object count")
+    bench_perc.add_argument("--repeats", type=int, default=5, help="detections per frame")
+    bench_perc.add_argument("--json", action="store_true", help="one JSON line")
+    bench_perc.set_defaults(func=cmd_bench_perception)
+
+    detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")
+    detect.add_argument("config", type=Path)
+    detect.add_argument("--seed", type=int, default=0)
+    detect.add_argument("--objects", type=int, default=None, help="objects in the pile (config default)")
+    detect.add_argument("--out", type=Path, default=Path("det.png"))
+    detect.set_defaults(func=cmd_detect)
     return parser
 
 

@@ -18,6 +18,7 @@ from pydantic import BaseModel, Field
 from drivers.errors import ConfigError
 from drivers.params import StrictParams, validate_params
 from drivers.registry import parse_section
+from perception.pipeline import PerceptionParams
 
 DRIVER_KINDS: tuple[str, ...] = ("world", "camera", "arm", "gripper")
 REQUIRED_KINDS: tuple[str, ...] = ("camera",)
@@ -32,6 +33,7 @@ class CellConfigFile(StrictParams):
     camera: dict[str, Any]
     arm: dict[str, Any] | None = None
     gripper: dict[str, Any] | None = None
+    perception: PerceptionParams = PerceptionParams()
 
 
 @dataclass(frozen=True)
@@ -57,12 +59,14 @@ class CellConfig:
     cell_id: str
     seed: int
     drivers: dict[str, DriverSection]
+    perception: PerceptionParams
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
         out: dict[str, Any] = {"cell_id": self.cell_id, "seed": self.seed}
         for kind, section in self.drivers.items():
             out[kind] = {"driver": section.driver, **section.params.model_dump(mode="json")}
+        out["perception"] = self.perception.model_dump(mode="json")
         return out
 
 
@@ -104,4 +108,4 @@ def load_config(path: Path | str) -> CellConfig:
             continue
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
-    return CellConfig(path, top.cell_id, top.seed, drivers)
+    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception)

@@ -10,6 +10,8 @@ import numpy as np
 import numpy.typing as npt
 
 from drivers.base import CameraIntrinsics
+from drivers.transforms import transform_points
+from perception.types import GraspPose, GraspRect
 
 FloatArray = npt.NDArray[np.float64]
 UNDISTORT_ITERATIONS = 8
@@ -54,3 +56,33 @@ def deproject(uv: FloatArray, depth: FloatArray | float, K: CameraIntrinsics) ->
     xy = undistort_normalized(xy_d, K)
     z = np.asarray(depth, dtype=float)
     return np.concatenate([xy * z[..., None], np.broadcast_to(z, xy.shape[:-1])[..., None]], axis=-1)
+
+
+def grasp_pose(
+    rect: GraspRect,
+    top_depth: float,
+    approach_depth: float,
+    object_height: float,
+    T_world_camera: FloatArray,
+    K: CameraIntrinsics,
+    score: float,
+) -> GraspPose:
+    """World grasp from an image grasp, deprojected with perspective and distortion.
+
+    The centre and both finger faces are deprojected at the object's top depth ``top_depth`` [m];
+    the TCP then goes ``approach_depth`` [m] below that point along world -z. Yaw is measured from
+    the two finger points in the world, so a tilted camera or lens distortion does not skew it.
+    """
+    uv = np.vstack([np.asarray(rect.center)[None, :], rect.finger_centres()])  # (3, 2)
+    pts_cam = deproject(uv, np.full(3, top_depth), K)
+    pts_world = transform_points(T_world_camera, pts_cam)
+    centre, f1, f2 = pts_world
+    closing = f2 - f1
+    yaw = float(np.arctan2(closing[1], closing[0]))
+    if yaw <= -np.pi / 2:  # the gripper is symmetric: keep yaw in (-pi/2, pi/2]
+        yaw += np.pi
+    elif yaw > np.pi / 2:
+        yaw -= np.pi
+    position = centre - np.array([0.0, 0.0, approach_depth])
+    opening = float(np.linalg.norm(closing[:2]))
+    return GraspPose(position, yaw, opening, approach_depth, object_height, score, rect)

@@ -1,0 +1,109 @@
+"""Depth-aware validation of candidate grasps (thesis section 3.6), vectorised per frame.
+
+For every candidate, both finger footprints are sampled in the depth and height images:
+- at least ``min_valid_fraction`` (50 %) valid depth under each finger, else NAN_DEPTH;
+- the highest surface under each finger at least ``clearance_m`` (0.01 m) below the object's top,
+  else COLLISION (depth-aware, so stacked objects are handled, as the thesis recommended);
+- the opening in metres within the gripper's stroke, else TOO_WIDE.
+The approach depth follows from the object's height and the clearance found under the fingers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from perception.gripper import GripperGeometry
+from perception.lines import LineSpec, finger_samples
+from perception.types import GraspRect, Region, Reject, Rejected
+
+FloatArray = npt.NDArray[np.float64]
+MIN_APPROACH_M = 0.005
+FLOOR_MARGIN_M = 0.005  # fingertips stop this far above the surface under them
+
+
+@dataclass(frozen=True)
+class Validated:
+    """A candidate that passed, with what validation measured."""
+
+    rect: GraspRect
+    opening_m: float
+    approach_depth_m: float
+    region: Region
+
+
+def line_spec(gripper: GripperGeometry, depth_m: float, fx: float, cone_rad: float) -> LineSpec:
+    """Gripper sizes in pixels at ``depth_m`` [m]."""
+    px = fx / depth_m
+    return LineSpec(
+        half_opening_px=max(2, round(gripper.max_opening_m * px / 2)),
+        margin_px=gripper.contact_margin_m * px,
+        finger_width_px=gripper.finger_width_m * px,
+        finger_thickness_px=gripper.finger_thickness_m * px,
+        cone_rad=cone_rad,
+    )
+
+
+def _sample(
+    image: npt.NDArray[np.float32], pts: FloatArray
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.bool_]]:
+    h, w = image.shape
+    u = np.rint(pts[..., 0]).astype(np.int64)
+    v = np.rint(pts[..., 1]).astype(np.int64)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    out = np.full(u.shape, np.nan, dtype=np.float32)
+    out[inside] = image[v[inside], u[inside]]
+    return out, inside
+
+
+def validate(
+    rects: list[GraspRect],
+    regions: dict[int, Region],
+    depth: npt.NDArray[np.float32],
+    height: npt.NDArray[np.float32],
+    fx: float,
+    gripper: GripperGeometry,
+    min_valid_fraction: float = 0.5,
+) -> tuple[list[Validated], list[Rejected]]:
+    """Check every candidate; each rejection keeps its reason code and the measured value."""
+    if not rects:
+        return [], []
+    centres = np.array([r.center for r in rects])
+    dirs = np.array([[np.cos(r.angle), np.sin(r.angle)] for r in rects])
+    half = np.array([r.opening / 2 for r in rects])
+    region_list = [regions[r.region] for r in rects]
+    top_depth = np.array([g.top_depth for g in region_list])
+    obj_height = np.array([g.height for g in region_list])
+    opening_m = np.array([r.opening for r in rects]) * top_depth / fx
+    specs = [line_spec(gripper, d, fx, 0.0) for d in top_depth]
+    # Finger footprints at each candidate's own depth scale: (N, 2, S, 2).
+    samples = np.stack(
+        [
+            finger_samples(centres[i : i + 1], dirs[i : i + 1], half[i : i + 1], specs[i])[0]
+            for i in range(len(rects))
+        ]
+    )
+    d, inside = _sample(depth, samples)
+    hgt, _ = _sample(height, samples)
+    valid_fraction = np.isfinite(d).mean(axis=2)  # (N, 2)
+    with np.errstate(invalid="ignore"):
+        finger_height = np.where(np.isfinite(hgt), hgt, -np.inf).max(axis=2).max(axis=1)  # (N,)
+    finger_height = np.maximum(finger_height, 0.0)
+    clearance = obj_height - finger_height
+    approach = np.clip(np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M), MIN_APPROACH_M, None)
+    ok: list[Validated] = []
+    rejected: list[Rejected] = []
+    for i, rect in enumerate(rects):
+        if not inside[i].all():
+            rejected.append(Rejected(rect, Reject.OUT_OF_IMAGE))
+        elif valid_fraction[i].min() < min_valid_fraction:
+            rejected.append(Rejected(rect, Reject.NAN_DEPTH, f"valid {100 * valid_fraction[i].min():.0f}%"))
+        elif opening_m[i] > gripper.max_opening_m:
+            rejected.append(Rejected(rect, Reject.TOO_WIDE, f"{1000 * opening_m[i]:.0f} mm"))
+        elif clearance[i] < gripper.clearance_m:
+            rejected.append(Rejected(rect, Reject.COLLISION, f"clearance {1000 * clearance[i]:.0f} mm"))
+        else:
+            ok.append(Validated(rect, float(opening_m[i]), float(approach[i]), region_list[i]))
+    return ok, rejected

@@ -1,0 +1,112 @@
+"""Perception on synthetic frames with known answers, and on degenerate frames."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from perception.background import DepthBackground
+from perception.candidates import CandidateParams, region_candidates
+from perception.gripper import GripperGeometry
+from perception.mip import hull_patches, is_rectangular, mip_grasps
+from perception.pipeline import GraspDetector, PerceptionParams
+from perception.regions import find_regions
+from perception.types import GraspRect, Reject
+from perception.validation import line_spec, validate
+from tests.perception.synthetic import K, disk_mask, floor, frame, rect_mask, with_shape
+
+
+def regions_of(depth: np.ndarray) -> tuple[list, np.ndarray, np.ndarray]:
+    background = DepthBackground([frame(floor())])
+    f = frame(depth)
+    height = background.depth - f.depth
+    regions, labels = find_regions(background.foreground(f), height, f.depth, 40)
+    return regions, labels, height
+
+
+def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> None:
+    regions, _, _ = regions_of(with_shape(floor(), rect_mask((320, 240), (60, 30), 30.0), 0.03))
+    (region,) = regions
+    assert is_rectangular(region)
+    (grasp,) = mip_grasps(region, 10.0)
+    assert grasp.opening == pytest.approx(1.3 * 30, abs=2.0)
+    # Closing across the short edge: the short side of a 60x30 box drawn at 30 degrees.
+    assert abs(((grasp.angle - np.deg2rad(120.0)) + np.pi / 2) % np.pi - np.pi / 2) < np.deg2rad(3)
+    assert np.hypot(grasp.center[0] - 320, grasp.center[1] - 240) < 1.5
+
+
+def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
+    regions, labels, _ = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
+    (region,) = regions
+    spec = line_spec(GripperGeometry(), region.top_depth, K.fx, np.deg2rad(15))
+    grasps = region_candidates(region, labels, spec, CandidateParams(generators=("com_rotation",)))
+    assert len(grasps) == 12  # every 15 degrees over 180, all antipodal on a circle
+    for g in grasps:
+        assert np.hypot(g.center[0] - 300, g.center[1] - 200) < 1.5
+        assert g.opening == pytest.approx(41 + 2 * spec.margin_px, abs=2.5)
+
+
+def test_l_shape_has_one_hull_patch_in_its_notch() -> None:
+    mask = np.zeros((480, 640), bool)
+    mask[200:280, 300:320] = True  # vertical bar
+    mask[260:280, 300:360] = True  # foot
+    regions, _, _ = regions_of(with_shape(floor(), mask, 0.03))
+    (region,) = regions
+    assert not is_rectangular(region)
+    (patch,) = hull_patches(region)
+    # The notch is the triangle above the foot and right of the bar.
+    assert 320 < patch[0] < 345 and 225 < patch[1] < 260
+
+
+def test_neighbour_under_a_finger_is_a_collision_and_missing_depth_is_nan_depth() -> None:
+    box = rect_mask((300, 240), (40, 24), 0.0)
+    neighbour = rect_mask((300 + 35, 240), (16, 40), 0.0)
+    depth = with_shape(with_shape(floor(), box, 0.03), neighbour, 0.06)
+    regions, _, height = regions_of(depth)
+    by_label = {r.label: r for r in regions}
+    box_label = next(r.label for r in regions if abs(r.height - 0.03) < 0.005)
+    # Closing along x: the right finger lands on the taller neighbour.
+    into_neighbour = GraspRect((300.0, 240.0), 0.0, 56.0, 12.0, "test", box_label)
+    # Closing along y: both fingers over the floor, which we then blank out under one finger.
+    across = GraspRect((300.0, 240.0), np.pi / 2, 40.0, 12.0, "test", box_label)
+    holed = depth.copy()
+    holed[255:275, 285:315] = np.nan
+    ok, rejected = validate([into_neighbour], by_label, depth, height, K.fx, GripperGeometry())
+    assert not ok and rejected[0].reason is Reject.COLLISION
+    ok, rejected = validate([across], by_label, holed, height, K.fx, GripperGeometry())
+    assert not ok and rejected[0].reason is Reject.NAN_DEPTH
+    ok, _ = validate([across], by_label, depth, height, K.fx, GripperGeometry())
+    assert len(ok) == 1
+
+
+def test_world_pose_of_a_centred_box() -> None:
+    depth = with_shape(floor(), rect_mask((319.5, 239.5), (50, 30), 0.0), 0.03)
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    result = detector.detect(frame(depth))
+    best = result.grasps[0]
+    # The camera is above (0.45, -0.25); the box's top at 0.03 m above the floor plane z = 0.
+    np.testing.assert_allclose(best.position[:2], [0.45, -0.25], atol=0.002)
+    assert best.object_height == pytest.approx(0.03, abs=0.002)
+    # 30 px at 0.77 m is 39 mm; the fingers open a margin wider on both sides.
+    assert 0.039 < best.opening < 0.039 + 2 * 0.006 + 0.004
+
+
+@pytest.mark.parametrize(
+    ("name", "depth"),
+    [
+        ("nan_only", np.full((480, 640), np.nan, np.float32)),
+        ("zeros", np.zeros((480, 640), np.float32)),
+        ("all_background", floor()),
+        ("saturated_near", np.full((480, 640), 0.3, np.float32)),
+    ],
+)
+def test_degenerate_frames_give_empty_results_with_a_reason(name: str, depth: np.ndarray) -> None:
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    result = detector.detect(frame(depth))
+    assert result.grasps == []
+    assert result.reason, name
+
+
+def test_background_from_nan_frames_is_unknown_not_foreground() -> None:
+    background = DepthBackground([frame(np.full((480, 640), np.nan, np.float32))])
+    assert not background.foreground(frame(floor())).any()
