@@ -59,21 +59,25 @@ def _lookup(
 
 
 def finger_samples(
-    centres: FloatArray, dirs: FloatArray, half_open: FloatArray, spec: LineSpec
+    centres: FloatArray,
+    dirs: FloatArray,
+    half_open: FloatArray,
+    thickness_px: FloatArray | float,
+    width_px: FloatArray | float,
 ) -> FloatArray:
-    """Sample points (N, 2, S, 2) covering both finger footprints, outward from the inner faces."""
+    """Sample points (N, 2, S, 2) covering both finger footprints, outward from the inner faces.
+
+    ``thickness_px`` and ``width_px`` are scalars or (N,) arrays (each candidate's own scale).
+    """
+    n = len(centres)
     perp = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    along = np.linspace(0.0, spec.finger_thickness_px, 3)
-    across = np.linspace(-spec.finger_width_px / 2, spec.finger_width_px / 2, 5)
-    a, c = (g.ravel() for g in np.meshgrid(along, across))
+    a0, c0 = (g.ravel() for g in np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5)))
+    a = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * a0[None, :]  # (N, S)
+    c = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * c0[None, :]
     out = []
     for sign in (-1.0, 1.0):
         face = centres + sign * dirs * half_open[:, None]
-        pts = (
-            face[:, None, :]
-            + sign * dirs[:, None, :] * a[None, :, None]
-            + perp[:, None, :] * c[None, :, None]
-        )
+        pts = face[:, None, :] + sign * dirs[:, None, :] * a[:, :, None] + perp[:, None, :] * c[:, :, None]
         out.append(pts)
     return np.stack(out, axis=1)
 
@@ -106,7 +110,7 @@ def grasps_from_lines(
     # Trimmed fingers: inner faces a margin outside the outer contacts.
     inner = (last - first) / 2.0 + 0.5 + spec.margin_px
     mid = (entry + exit_) / 2.0
-    samples = finger_samples(mid, dirs, inner, spec)
+    samples = finger_samples(mid, dirs, inner, spec.finger_thickness_px, spec.finger_width_px)
     hit, _ = _lookup(labels, samples)
     clear = ~((hit != 0) & (hit != region.label)).reshape(len(mid), -1).any(axis=1)
     gx, gy, (ox, oy) = normals

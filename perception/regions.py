@@ -34,7 +34,9 @@ def find_regions(
         depth: Camera depth [m] (NaN where invalid).
         min_area: Blobs with fewer pixels are dropped (and cleared from the label image).
     """
-    count, raw_labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    count, raw_labels, stats, centroids = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8), connectivity=8
+    )
     labels: npt.NDArray[np.int32] = np.asarray(raw_labels, dtype=np.int32)
     regions: list[Region] = []
     for label in range(1, count):

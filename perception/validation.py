@@ -77,13 +77,10 @@ def validate(
     top_depth = np.array([g.top_depth for g in region_list])
     obj_height = np.array([g.height for g in region_list])
     opening_m = np.array([r.opening for r in rects]) * top_depth / fx
-    specs = [line_spec(gripper, d, fx, 0.0) for d in top_depth]
     # Finger footprints at each candidate's own depth scale: (N, 2, S, 2).
-    samples = np.stack(
-        [
-            finger_samples(centres[i : i + 1], dirs[i : i + 1], half[i : i + 1], specs[i])[0]
-            for i in range(len(rects))
-        ]
+    px_per_m = fx / top_depth
+    samples = finger_samples(
+        centres, dirs, half, gripper.finger_thickness_m * px_per_m, gripper.finger_width_m * px_per_m
     )
     d, inside = _sample(depth, samples)
     hgt, _ = _sample(height, samples)
