@@ -13,6 +13,7 @@ is sampled pixel by pixel against the frame's label image, vectorised over all l
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -45,15 +46,18 @@ def region_normals(region: Region, pad: int = 4) -> tuple[FloatArray, FloatArray
     return -gx / norm, -gy / norm, (x - pad, y - pad)  # gradient points inward
 
 
-def _lookup(
-    image: npt.NDArray[np.int32], pts: FloatArray
-) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.bool_]]:
-    """Nearest-pixel values at pts (..., 2) [u, v]; 0 and False outside the image."""
+def sample_pixels(
+    image: npt.NDArray[Any], pts: FloatArray, outside: float
+) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
+    """Nearest-pixel values of ``image`` at ``pts`` (..., 2) [u, v], ``outside`` off the image.
+
+    Returns the values (same dtype as ``image``) and where the points fall inside the image.
+    """
     h, w = image.shape
     u = np.rint(pts[..., 0]).astype(np.int64)
     v = np.rint(pts[..., 1]).astype(np.int64)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    values = np.zeros(u.shape, dtype=np.int32)
+    values = np.full(u.shape, outside, dtype=image.dtype)
     values[inside] = image[v[inside], u[inside]]
     return values, inside
 
@@ -97,7 +101,7 @@ def grasps_from_lines(
     dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
     t = np.arange(-spec.half_opening_px, spec.half_opening_px + 1, dtype=np.float64)
     pts = centres[:, None, :] + t[None, :, None] * dirs[:, None, :]  # (N, L, 2)
-    values, _ = _lookup(labels, pts)
+    values, _ = sample_pixels(labels, pts, 0)
     own = values == region.label
     keep = own.any(axis=1) & ~own[:, 0] & ~own[:, -1]
     if not keep.any():
@@ -111,7 +115,7 @@ def grasps_from_lines(
     inner = (last - first) / 2.0 + 0.5 + spec.margin_px
     mid = (entry + exit_) / 2.0
     samples = finger_samples(mid, dirs, inner, spec.finger_thickness_px, spec.finger_width_px)
-    hit, _ = _lookup(labels, samples)
+    hit, _ = sample_pixels(labels, samples, 0)
     clear = ~((hit != 0) & (hit != region.label)).reshape(len(mid), -1).any(axis=1)
     gx, gy, (ox, oy) = normals
     antipodal = np.ones(len(mid), dtype=bool)

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perception.gripper import GripperGeometry
-from perception.lines import LineSpec, finger_samples
+from perception.lines import LineSpec, finger_samples, sample_pixels
 from perception.types import GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
@@ -46,18 +46,6 @@ def line_spec(gripper: GripperGeometry, depth_m: float, fx: float, cone_rad: flo
     )
 
 
-def _sample(
-    image: npt.NDArray[np.float32], pts: FloatArray
-) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.bool_]]:
-    h, w = image.shape
-    u = np.rint(pts[..., 0]).astype(np.int64)
-    v = np.rint(pts[..., 1]).astype(np.int64)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    out = np.full(u.shape, np.nan, dtype=np.float32)
-    out[inside] = image[v[inside], u[inside]]
-    return out, inside
-
-
 def validate(
     rects: list[GraspRect],
     regions: dict[int, Region],
@@ -82,8 +70,8 @@ def validate(
     samples = finger_samples(
         centres, dirs, half, gripper.finger_thickness_m * px_per_m, gripper.finger_width_m * px_per_m
     )
-    d, inside = _sample(depth, samples)
-    hgt, _ = _sample(height, samples)
+    d, inside = sample_pixels(depth, samples, np.nan)
+    hgt, _ = sample_pixels(height, samples, np.nan)
     valid_fraction = np.isfinite(d).mean(axis=2)  # (N, 2)
     with np.errstate(invalid="ignore"):
         finger_height = np.where(np.isfinite(hgt), hgt, -np.inf).max(axis=2).max(axis=1)  # (N,)
