@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import dataclasses
 import json
 import logging
 import sys
@@ -18,17 +19,25 @@ from typing import Any
 
 import yaml
 
-from cell.config import CellConfig, load_config
+from cell.config import CellConfig, DriverSection, load_config
 from cell.hardware import build_drivers, connected
 from drivers.errors import CellError, ConfigError
 
 EXIT_USER_ERROR = 2
 
 
-def _sim_parts(config: CellConfig) -> tuple[Any, Any]:
-    """The sim world and camera of a simulated cell, or a ConfigError naming what is missing."""
+def _sim_parts(config: CellConfig, gui: bool = False) -> tuple[Any, Any]:
+    """The sim world and camera of a simulated cell, or a ConfigError naming what is missing.
+
+    ``gui`` opens PyBullet's window instead of DIRECT mode (needs a display).
+    """
     from drivers.sim import SimKinectCamera, SimWorld  # sim tools only
 
+    if gui and "world" in config.drivers:
+        world = config.drivers["world"]
+        sections = dict(config.drivers)
+        sections["world"] = DriverSection(world.driver, world.params.model_copy(update={"gui": True}))
+        config = dataclasses.replace(config, drivers=sections)
     drivers = build_drivers(config)
     if not isinstance(drivers.world, SimWorld):
         raise ConfigError(
@@ -52,7 +61,7 @@ def cmd_world_show(args: argparse.Namespace) -> int:
     from drivers.sim.tools import scene_picture
 
     config = load_config(args.config)
-    drivers, world = _sim_parts(config)
+    drivers, world = _sim_parts(config, args.gui)
 
     async def run() -> None:
         async with connected(drivers):
@@ -101,7 +110,7 @@ def cmd_detect(args: argparse.Namespace) -> int:
     from perception.viz import annotate
 
     config = load_config(args.config)
-    drivers, world = _sim_parts(config)
+    drivers, world = _sim_parts(config, args.gui)
     out = Path(args.out)
 
     async def run() -> None:
@@ -176,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("config", type=Path)
     show.add_argument("--seed", type=int, default=0)
     show.add_argument("--out", type=Path, default=Path("scene.png"))
+    show.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     show.set_defaults(func=cmd_world_show)
 
     bench = sub.add_parser("bench", help="benchmarks (print JSON)").add_subparsers(
@@ -198,6 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--seed", type=int, default=0)
     detect.add_argument("--objects", type=int, default=None, help="objects in the pile (config default)")
     detect.add_argument("--out", type=Path, default=Path("det.png"))
+    detect.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     detect.set_defaults(func=cmd_detect)
     return parser
 

@@ -8,6 +8,7 @@ fixed step, so runs are repeatable whatever the host's speed.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
@@ -124,6 +125,9 @@ class SimWorld(World):
         """Start PyBullet (DIRECT, or GUI when asked and a display exists) and build the cell."""
         if self.client >= 0:
             return
+        if self.params.gui and not os.environ.get("DISPLAY"):
+            # PyBullet's GUI exits the whole process when it finds no X server; refuse first.
+            raise DriverError(self.name, "gui needs a display, and DISPLAY is not set")
         mode = p.GUI if self.params.gui else p.DIRECT
         self.client = p.connect(mode)
         if self.client < 0:

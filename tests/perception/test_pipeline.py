@@ -110,3 +110,33 @@ def test_degenerate_frames_give_empty_results_with_a_reason(name: str, depth: np
 def test_background_from_nan_frames_is_unknown_not_foreground() -> None:
     background = DepthBackground([frame(np.full((480, 640), np.nan, np.float32))])
     assert not background.foreground(frame(floor())).any()
+
+
+def test_rgb_gmm_background_finds_a_coloured_object_and_refresh_forgets_it() -> None:
+    from drivers.base import RGBDFrame
+    from perception.background import BackgroundParams, RgbGmmBackground
+    from tests.perception.synthetic import T_DOWN
+
+    rng = np.random.default_rng(0)
+
+    def coloured(mask: np.ndarray | None) -> RGBDFrame:
+        rgb = np.clip(rng.normal(128, 2, (480, 640, 3)), 0, 255).astype(np.uint8)
+        if mask is not None:
+            rgb[mask] = (200, 40, 40)
+        return RGBDFrame(rgb, floor(), K, T_DOWN, 0.0, 0)
+
+    box = rect_mask((320, 240), (60, 40), 10.0)
+    model = RgbGmmBackground([coloured(None) for _ in range(5)], BackgroundParams(method="rgb_gmm"))
+    found = model.foreground(coloured(box))
+    assert (found & box).sum() / box.sum() > 0.9
+    assert (found & ~box).sum() < 50
+    model.refresh([coloured(box) for _ in range(5)])  # the object is now part of the bin
+    assert model.foreground(coloured(box)).sum() < 50
+
+
+def test_depth_background_refresh_takes_the_new_empty_bin() -> None:
+    background = DepthBackground([frame(floor())])
+    raised = floor() - 0.02
+    assert background.foreground(frame(raised)).all()
+    background.refresh([frame(raised)])
+    assert not background.foreground(frame(raised)).any()
