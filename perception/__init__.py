@@ -5,7 +5,7 @@ No simulator imports: everything here runs unchanged on real camera data.
 
 from perception.background import BackgroundParams, DepthBackground, RgbGmmBackground, make_background
 from perception.candidates import GENERATORS, CandidateParams
-from perception.geometry import deproject, distort_normalized, grasp_pose, project, undistort_normalized
+from perception.geometry import deproject, distort_normalized, grasp_poses, project, undistort_normalized
 from perception.gripper import GripperGeometry
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.scoring import GraspScorer, HeuristicScorer, RandomScorer
@@ -31,7 +31,7 @@ __all__ = [
     "RgbGmmBackground",
     "deproject",
     "distort_normalized",
-    "grasp_pose",
+    "grasp_poses",
     "make_background",
     "project",
     "undistort_normalized",

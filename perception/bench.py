@@ -38,6 +38,7 @@ def bench_perception(
             grasps.append(len(result.grasps))
         rows[str(count)] = {
             "p50_ms": round(statistics.median(times), 2),
+            "min_ms": round(min(times), 2),
             "p95_ms": round(float(np.percentile(times, 95)), 2),
             "frames": len(frames),
             "detections": len(times),

@@ -1,12 +1,14 @@
 """Candidate grasp generators, selectable and combinable from config.
 
 ``mip`` is seed 000's Algorithm 1 (:mod:`perception.mip`). ``pca``, ``skeleton`` and
-``com_rotation`` are the thesis's analytic generators (chapter 2.4); their lines go through
-trimming, the other-object check and the antipodal check of :mod:`perception.lines`.
+``com_rotation`` are the thesis's analytic generators (chapter 2.4); their lines, from every
+region of the frame, go through trimming, the other-object check and the antipodal check of
+:mod:`perception.lines` in one vectorised pass.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Literal
 
 import cv2
@@ -15,105 +17,144 @@ import numpy.typing as npt
 from pydantic import Field
 
 from drivers.params import StrictParams
-from perception.lines import LineSpec, grasps_from_lines, region_normals
+from perception.gripper import GripperGeometry
+from perception.lines import LineBatch, grasps_from_lines, normal_field
 from perception.mip import mip_grasps
 from perception.types import GraspRect, Region
 
 FloatArray = npt.NDArray[np.float64]
 Generator = Literal["mip", "pca", "skeleton", "com_rotation"]
 GENERATORS: tuple[Generator, ...] = ("mip", "pca", "skeleton", "com_rotation")
+LINE_SOURCES: tuple[str, ...] = ("pca", "skeleton", "com_rotation")
 
 
 class CandidateParams(StrictParams):
     generators: tuple[Generator, ...] = GENERATORS
-    pca_step_px: float = Field(8.0, gt=0.0, description="spacing of PCA grasps along an axis [px]")
-    skeleton_step_px: float = Field(8.0, gt=0.0, description="spacing of skeleton grasp centres [px]")
+    pca_step_px: float = Field(10.0, gt=0.0, description="spacing of PCA grasps along an axis [px]")
+    skeleton_step_px: float = Field(10.0, gt=0.0, description="spacing of skeleton grasp centres [px]")
     skeleton_radius_px: float = Field(6.0, gt=0.0, description="r of the local skeleton orientation [px]")
     com_step_deg: float = Field(15.0, gt=0.0, le=90.0, description="theta_rot_step [deg]")
     friction_cone_deg: float = Field(15.0, ge=0.0, le=45.0, description="arctan(mu), mu = 0.3 -> 15 deg")
 
 
-def _axis_lines(region: Region, closing_angle: float, step: float) -> tuple[FloatArray, FloatArray]:
+Lines = tuple[FloatArray, FloatArray]  # centres (N, 2) [px], unit closing directions (N, 2)
+
+
+def _axis_lines(pts: FloatArray, centre: FloatArray, closing_angle: float, step: float) -> Lines:
     """Lines closing along ``closing_angle``, centred every ``step`` px along the other axis."""
-    vs, us = np.nonzero(region.mask)
-    pts = np.column_stack([us + region.bbox[0], vs + region.bbox[1]]).astype(np.float64)
-    c = np.asarray(region.centroid)
     d = np.array([np.cos(closing_angle), np.sin(closing_angle)])
     axis = np.array([-d[1], d[0]])
-    s = (pts - c) @ axis
+    s = (pts - centre) @ axis
     offsets = np.arange(np.ceil(s.min() / step) * step, s.max() + 1e-9, step)
-    centres = c + offsets[:, None] * axis
-    return centres, np.repeat(d[None, :], len(centres), axis=0)
+    return centre + offsets[:, None] * axis, np.repeat(d[None, :], len(offsets), axis=0)
 
 
-def pca_lines(region: Region, params: CandidateParams) -> tuple[FloatArray, FloatArray]:
-    """Grasps orthogonal to the major axis and to the minor axis, every ``pca_step_px``."""
-    across_major = _axis_lines(region, region.angle + np.pi / 2, params.pca_step_px)
-    across_minor = _axis_lines(region, region.angle, params.pca_step_px)
-    return np.vstack([across_major[0], across_minor[0]]), np.vstack([across_major[1], across_minor[1]])
+def pca_lines(region: Region, params: CandidateParams) -> Lines:
+    """Grasps orthogonal to the major axis and to the minor axis, every ``pca_step_px``.
+
+    The region's extent along each axis is taken from its contour, which bounds every pixel.
+    """
+    pts, c = region.contour.astype(np.float64), np.asarray(region.centroid)
+    a = _axis_lines(pts, c, region.angle + np.pi / 2, params.pca_step_px)
+    b = _axis_lines(pts, c, region.angle, params.pca_step_px)
+    return np.vstack([a[0], b[0]]), np.vstack([a[1], b[1]])
 
 
 def skeleton(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """Morphological (Lantuejoul) skeleton of a binary mask."""
-    img = np.pad(mask.astype(np.uint8), 1)
-    kernel = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
-    skel = np.zeros_like(img)
-    while img.any():
-        eroded = np.asarray(cv2.erode(img, kernel), dtype=np.uint8)
-        opened = np.asarray(cv2.dilate(eroded, kernel), dtype=np.uint8)
-        skel |= img & (1 - opened)
-        img = eroded
-    return skel[1:-1, 1:-1].astype(bool)
+    """Medial ridge of a binary mask: pixels whose distance to the background is a local maximum.
+
+    Like the thesis's thinning skeleton it runs midway between the contours; it need not be
+    connected, since only its points and their local orientation are used.
+    """
+    padded = np.pad(mask.astype(np.uint8), 1)
+    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
+    ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
+    return np.asarray(ridge[1:-1, 1:-1], dtype=bool)
 
 
-def skeleton_lines(region: Region, params: CandidateParams) -> tuple[FloatArray, FloatArray]:
-    """Grasps orthogonal to the local skeleton orientation (thesis eqs. 2.2-2.8)."""
+def skeleton_lines(region: Region, params: CandidateParams) -> Lines:
+    """Grasps orthogonal to the local skeleton orientation (thesis eqs. 2.2-2.8).
+
+    Centres are skeleton pixels thinned to one per ``skeleton_step_px`` cell; the orientation at
+    each is the major axis of the skeleton pixels within ``skeleton_radius_px``.
+    """
     vs, us = np.nonzero(skeleton(region.mask))
     if len(us) == 0:
         return np.zeros((0, 2)), np.zeros((0, 2))
     pts = np.column_stack([us + region.bbox[0], vs + region.bbox[1]]).astype(np.float64)
     cells = np.floor(pts / params.skeleton_step_px).astype(np.int64)
-    _, first = np.unique(cells, axis=0, return_index=True)
+    _, first = np.unique(cells[:, 0] * 1_000_003 + cells[:, 1], return_index=True)
     centres = pts[np.sort(first)]
-    r2 = params.skeleton_radius_px**2
-    dirs = []
-    for q in centres:
-        near = pts[((pts - q) ** 2).sum(axis=1) <= r2]
-        if len(near) < 2:
-            dirs.append([np.cos(region.angle + np.pi / 2), np.sin(region.angle + np.pi / 2)])
-            continue
-        centred = near - near.mean(axis=0)
-        cov = centred.T @ centred
-        theta = 0.5 * np.arctan2(2 * cov[0, 1], cov[0, 0] - cov[1, 1]) + np.pi / 2
-        dirs.append([np.cos(theta), np.sin(theta)])
-    return centres, np.asarray(dirs)
+    offsets = pts[None, :, :] - centres[:, None, :]  # (K, P, 2)
+    near = ((offsets**2).sum(axis=2) <= params.skeleton_radius_px**2).astype(np.float64)  # (K, P)
+    count = near.sum(axis=1)
+    mean = (near[:, :, None] * offsets).sum(axis=1) / count[:, None]
+    centred = (offsets - mean[:, None, :]) * near[:, :, None]
+    sxx = (centred[:, :, 0] ** 2).sum(axis=1)
+    syy = (centred[:, :, 1] ** 2).sum(axis=1)
+    sxy = (centred[:, :, 0] * centred[:, :, 1]).sum(axis=1)
+    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy) + np.pi / 2
+    theta = np.where(count >= 2, theta, region.angle + np.pi / 2)  # isolated pixel: across the body
+    return centres, np.column_stack([np.cos(theta), np.sin(theta)])
 
 
-def com_rotation_lines(region: Region, params: CandidateParams) -> tuple[FloatArray, FloatArray]:
+def com_rotation_lines(region: Region, params: CandidateParams) -> Lines:
     """Grasps through the centre of mass every ``com_step_deg`` over 180 degrees."""
     angles = np.deg2rad(np.arange(0.0, 180.0, params.com_step_deg))
     dirs = np.column_stack([np.cos(angles), np.sin(angles)])
     return np.repeat(np.asarray(region.centroid)[None, :], len(angles), axis=0), dirs
 
 
-LINE_GENERATORS = {"pca": pca_lines, "skeleton": skeleton_lines, "com_rotation": com_rotation_lines}
+LINE_GENERATORS: dict[str, Callable[[Region, CandidateParams], Lines]] = {
+    "pca": pca_lines,
+    "skeleton": skeleton_lines,
+    "com_rotation": com_rotation_lines,
+}
 
 
-def region_candidates(
-    region: Region,
+def frame_candidates(
+    regions: list[Region],
     labels: npt.NDArray[np.int32],
-    spec: LineSpec,
+    gripper: GripperGeometry,
+    fx: float,
     params: CandidateParams,
 ) -> list[GraspRect]:
-    """Every configured generator's candidates for one region."""
+    """Every configured generator's candidates for every region of a frame.
+
+    Gripper sizes are converted to pixels at each region's top depth (``fx`` [px]).
+    """
     out: list[GraspRect] = []
-    normals = None
-    for name in params.generators:
-        if name == "mip":
-            out.extend(mip_grasps(region, spec.finger_width_px))
-            continue
-        if normals is None:
-            normals = region_normals(region)
-        centres, dirs = LINE_GENERATORS[name](region, params)
-        out.extend(grasps_from_lines(centres, dirs, region, labels, normals, spec, name))
+    parts: list[tuple[Lines, Region, int]] = []
+    for region in regions:
+        px = fx / region.top_depth
+        if "mip" in params.generators:
+            out.extend(mip_grasps(region, gripper.finger_width_m * px))
+        for source, name in enumerate(LINE_SOURCES):
+            if name in params.generators:
+                parts.append((LINE_GENERATORS[name](region, params), region, source))
+    parts = [p for p in parts if len(p[0][0])]
+    if not parts:
+        return out
+    counts = [len(lines[0]) for lines, _, _ in parts]
+    px_per_line = np.repeat([fx / r.top_depth for _, r, _ in parts], counts)
+    batch = LineBatch(
+        centres=np.vstack([lines[0] for lines, _, _ in parts]),
+        dirs=np.vstack([lines[1] for lines, _, _ in parts]),
+        labels=np.repeat([r.label for _, r, _ in parts], counts).astype(np.int32),
+        sources=np.repeat([s for _, _, s in parts], counts).astype(np.int32),
+        half_opening=np.maximum(2, np.rint(gripper.max_opening_m * px_per_line / 2)).astype(np.int64),
+        margin=gripper.contact_margin_m * px_per_line,
+        finger_width=gripper.finger_width_m * px_per_line,
+        finger_thickness=gripper.finger_thickness_m * px_per_line,
+    )
+    xs = [r.bbox[0] for r in regions]
+    ys = [r.bbox[1] for r in regions]
+    window = (
+        min(xs),
+        min(ys),
+        max(r.bbox[0] + r.bbox[2] for r in regions),
+        max(r.bbox[1] + r.bbox[3] for r in regions),
+    )
+    normals = normal_field(labels, window)
+    out.extend(grasps_from_lines(batch, labels, normals, np.deg2rad(params.friction_cone_deg), LINE_SOURCES))
     return out

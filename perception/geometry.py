@@ -58,31 +58,46 @@ def deproject(uv: FloatArray, depth: FloatArray | float, K: CameraIntrinsics) ->
     return np.concatenate([xy * z[..., None], np.broadcast_to(z, xy.shape[:-1])[..., None]], axis=-1)
 
 
-def grasp_pose(
-    rect: GraspRect,
-    top_depth: float,
-    approach_depth: float,
-    object_height: float,
+def grasp_poses(
+    rects: list[GraspRect],
+    top_depth: FloatArray,
+    approach_depth: FloatArray,
+    object_height: FloatArray,
     T_world_camera: FloatArray,
     K: CameraIntrinsics,
-    score: float,
-) -> GraspPose:
-    """World grasp from an image grasp, deprojected with perspective and distortion.
+) -> list[GraspPose]:
+    """World grasps from image grasps, deprojected with perspective and distortion.
 
-    The centre and both finger faces are deprojected at the object's top depth ``top_depth`` [m];
-    the TCP then goes ``approach_depth`` [m] below that point along world -z. Yaw is measured from
-    the two finger points in the world, so a tilted camera or lens distortion does not skew it.
+    The centre and both finger faces of each rect are deprojected at its object's top depth
+    ``top_depth`` (N,) [m] and moved to the world; the TCP then goes ``approach_depth`` (N,) [m]
+    below that point along world -z. Yaw comes from the two finger points in the world, so a
+    tilted camera or lens distortion does not skew it, folded into (-pi/2, pi/2] by the
+    gripper's symmetry. Scores are the rects' own.
     """
-    uv = np.vstack([np.asarray(rect.center)[None, :], rect.finger_centres()])  # (3, 2)
-    pts_cam = deproject(uv, np.full(3, top_depth), K)
-    pts_world = transform_points(T_world_camera, pts_cam)
-    centre, f1, f2 = pts_world
-    closing = f2 - f1
-    yaw = float(np.arctan2(closing[1], closing[0]))
-    if yaw <= -np.pi / 2:  # the gripper is symmetric: keep yaw in (-pi/2, pi/2]
-        yaw += np.pi
-    elif yaw > np.pi / 2:
-        yaw -= np.pi
-    position = centre - np.array([0.0, 0.0, approach_depth])
-    opening = float(np.linalg.norm(closing[:2]))
-    return GraspPose(position, yaw, opening, approach_depth, object_height, score, rect)
+    if not rects:
+        return []
+    centres = np.array([r.center for r in rects])  # (N, 2)
+    half = (
+        np.array([[np.cos(r.angle), np.sin(r.angle)] for r in rects])
+        * np.array([r.opening / 2 for r in rects])[:, None]
+    )
+    uv = np.stack([centres, centres - half, centres + half], axis=1)  # (N, 3, 2)
+    z = np.repeat(np.asarray(top_depth, dtype=float)[:, None], 3, axis=1)
+    pts = transform_points(T_world_camera, deproject(uv, z, K))  # (N, 3, 3)
+    closing = pts[:, 2] - pts[:, 1]
+    yaw = np.arctan2(closing[:, 1], closing[:, 0])
+    yaw = np.where(yaw <= -np.pi / 2, yaw + np.pi, np.where(yaw > np.pi / 2, yaw - np.pi, yaw))
+    position = pts[:, 0] - np.outer(approach_depth, [0.0, 0.0, 1.0])
+    opening = np.linalg.norm(closing[:, :2], axis=1)
+    return [
+        GraspPose(
+            position[i],
+            float(yaw[i]),
+            float(opening[i]),
+            float(approach_depth[i]),
+            float(object_height[i]),
+            r.score,
+            r,
+        )
+        for i, r in enumerate(rects)
+    ]

@@ -1,13 +1,18 @@
 """From grasp lines to trimmed, collision-free, antipodal image grasps (thesis chapter 2.5).
 
-A generator proposes lines (centre and closing direction) at the gripper's full opening. Each line
-is sampled pixel by pixel against the frame's label image, vectorised over all lines of a region:
+Generators propose lines (centre and closing direction) at the gripper's full opening. All lines
+of a frame are checked in one vectorised pass, each sampled pixel by pixel against the frame's
+label image:
 
-1. drop lines whose ends lie on the object (it is wider than the stroke there);
+1. drop lines whose ends lie on their object (it is wider than the stroke there);
 2. trim each end toward the object, leaving ``contact_margin`` between finger and object;
 3. drop lines whose finger footprints touch another region;
-4. antipodal check: the outer two contacts (where the line enters and leaves the object) must
-   see the closing direction inside the friction cone of the surface normal there.
+4. antipodal check: at the outer two contacts (where the line enters and leaves the object) the
+   closing direction must lie inside the friction cone of the surface normal.
+
+Normals come from the gradient of the smoothed foreground mask; on a boundary shared with a
+touching object that gradient vanishes, so such contacts fail the test (the neighbour is in the
+way there anyway).
 """
 
 from __future__ import annotations
@@ -19,31 +24,59 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from perception.types import GraspRect, Region
+from perception.types import GraspRect
 
 FloatArray = npt.NDArray[np.float64]
+NORMAL_PAD = 6  # [px] around the regions' bounding box, so normals exist at every contact
 
 
 @dataclass(frozen=True)
-class LineSpec:
-    """Sizes in pixels at the region's depth, and the friction cone."""
+class LineBatch:
+    """Candidate lines of a frame, one row per line; sizes in pixels at each region's depth.
 
-    half_opening_px: int
-    margin_px: float
-    finger_width_px: float
-    finger_thickness_px: float
-    cone_rad: float
+    Attributes:
+        centres: (N, 2) [px]. dirs: (N, 2) unit closing directions.
+        labels: (N,) region label of each line. sources: (N,) index into the source names.
+        half_opening: (N,) half the gripper's stroke [px].
+        margin, finger_width, finger_thickness: (N,) [px].
+    """
+
+    centres: FloatArray
+    dirs: FloatArray
+    labels: npt.NDArray[np.int32]
+    sources: npt.NDArray[np.int32]
+    half_opening: npt.NDArray[np.int64]
+    margin: FloatArray
+    finger_width: FloatArray
+    finger_thickness: FloatArray
 
 
-def region_normals(region: Region, pad: int = 4) -> tuple[FloatArray, FloatArray, tuple[int, int]]:
-    """Outward unit normal fields (gx, gy) of a region's smoothed mask and their image offset."""
-    m = np.pad(region.mask.astype(np.float32), pad)
-    smooth = cv2.GaussianBlur(m, (7, 7), 1.5)
+@dataclass(frozen=True)
+class NormalField:
+    """Outward unit normals (gx, gy) of the smoothed foreground over an image window."""
+
+    gx: npt.NDArray[np.float32]
+    gy: npt.NDArray[np.float32]
+    origin: tuple[int, int]  # (u, v) of the window's top-left pixel
+
+    def at(self, pts: FloatArray) -> FloatArray:
+        """Normals (N, 2) at image points (N, 2)."""
+        u = np.clip(np.rint(pts[:, 0] - self.origin[0]).astype(np.int64), 0, self.gx.shape[1] - 1)
+        v = np.clip(np.rint(pts[:, 1] - self.origin[1]).astype(np.int64), 0, self.gx.shape[0] - 1)
+        return np.stack([self.gx[v, u], self.gy[v, u]], axis=1).astype(np.float64)
+
+
+def normal_field(labels: npt.NDArray[np.int32], window: tuple[int, int, int, int]) -> NormalField:
+    """Normals of ``labels > 0`` inside ``window`` = (x0, y0, x1, y1), padded and clipped."""
+    h, w = labels.shape
+    x0, y0 = max(window[0] - NORMAL_PAD, 0), max(window[1] - NORMAL_PAD, 0)
+    x1, y1 = min(window[2] + NORMAL_PAD, w), min(window[3] + NORMAL_PAD, h)
+    m = (labels[y0:y1, x0:x1] > 0).astype(np.float32)
+    smooth = cv2.GaussianBlur(m, (5, 5), 1.2)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
-    norm = np.hypot(gx, gy) + 1e-9
-    x, y = region.bbox[:2]
-    return -gx / norm, -gy / norm, (x - pad, y - pad)  # gradient points inward
+    norm = np.hypot(gx, gy) + np.float32(1e-6)
+    return NormalField(-gx / norm, -gy / norm, (x0, y0))  # the gradient points into the object
 
 
 def sample_pixels(
@@ -54,11 +87,12 @@ def sample_pixels(
     Returns the values (same dtype as ``image``) and where the points fall inside the image.
     """
     h, w = image.shape
-    u = np.rint(pts[..., 0]).astype(np.int64)
-    v = np.rint(pts[..., 1]).astype(np.int64)
+    u = np.rint(pts[..., 0]).astype(np.intp)
+    v = np.rint(pts[..., 1]).astype(np.intp)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    values = np.full(u.shape, outside, dtype=image.dtype)
-    values[inside] = image[v[inside], u[inside]]
+    # Clamp, read everything in one gather, then overwrite what fell outside.
+    values = image[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    values[~inside] = outside
     return values, inside
 
 
@@ -81,60 +115,59 @@ def finger_samples(
     out = []
     for sign in (-1.0, 1.0):
         face = centres + sign * dirs * half_open[:, None]
-        pts = face[:, None, :] + sign * dirs[:, None, :] * a[:, :, None] + perp[:, None, :] * c[:, :, None]
-        out.append(pts)
+        out.append(
+            face[:, None, :] + sign * dirs[:, None, :] * a[:, :, None] + perp[:, None, :] * c[:, :, None]
+        )
     return np.stack(out, axis=1)
 
 
 def grasps_from_lines(
-    centres: FloatArray,
-    dirs: FloatArray,
-    region: Region,
+    lines: LineBatch,
     labels: npt.NDArray[np.int32],
-    normals: tuple[FloatArray, FloatArray, tuple[int, int]],
-    spec: LineSpec,
-    source: str,
+    normals: NormalField,
+    cone_rad: float,
+    source_names: tuple[str, ...],
 ) -> list[GraspRect]:
-    """Trim, collision-check and antipodal-check lines (N, 2) through ``region``."""
-    if len(centres) == 0:
+    """Trim, collision-check and antipodal-check every line of the frame at once."""
+    n = len(lines.centres)
+    if n == 0:
         return []
-    dirs = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
-    t = np.arange(-spec.half_opening_px, spec.half_opening_px + 1, dtype=np.float64)
-    pts = centres[:, None, :] + t[None, :, None] * dirs[:, None, :]  # (N, L, 2)
+    reach = int(lines.half_opening.max())
+    t = np.arange(-reach, reach + 1, dtype=np.float64)
+    pts = lines.centres[:, None, :] + t[None, :, None] * lines.dirs[:, None, :]  # (N, L, 2)
     values, _ = sample_pixels(labels, pts, 0)
-    own = values == region.label
-    keep = own.any(axis=1) & ~own[:, 0] & ~own[:, -1]
+    within = np.abs(t)[None, :] <= lines.half_opening[:, None]
+    own = (values == lines.labels[:, None]) & within
+    rows = np.arange(n)
+    ends_free = ~own[rows, reach - lines.half_opening] & ~own[rows, reach + lines.half_opening]
+    keep = own.any(axis=1) & ends_free
     if not keep.any():
         return []
-    centres, dirs, own, pts = centres[keep], dirs[keep], own[keep], pts[keep]
+    idx = np.nonzero(keep)[0]
+    own, pts, dirs = own[idx], pts[idx], lines.dirs[idx]
     first = own.argmax(axis=1)
     last = own.shape[1] - 1 - own[:, ::-1].argmax(axis=1)
-    n = np.arange(len(first))
-    entry, exit_ = pts[n, first], pts[n, last]
-    # Trimmed fingers: inner faces a margin outside the outer contacts.
-    inner = (last - first) / 2.0 + 0.5 + spec.margin_px
+    k = np.arange(len(idx))
+    entry, exit_ = pts[k, first], pts[k, last]
+    inner = (last - first) / 2.0 + 0.5 + lines.margin[idx]  # half the trimmed opening
     mid = (entry + exit_) / 2.0
-    samples = finger_samples(mid, dirs, inner, spec.finger_thickness_px, spec.finger_width_px)
+    samples = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
     hit, _ = sample_pixels(labels, samples, 0)
-    clear = ~((hit != 0) & (hit != region.label)).reshape(len(mid), -1).any(axis=1)
-    gx, gy, (ox, oy) = normals
-    antipodal = np.ones(len(mid), dtype=bool)
-    cos_cone = np.cos(spec.cone_rad)
-    for contact, sign in ((entry, -1.0), (exit_, 1.0)):
-        u = np.clip(np.rint(contact[:, 0] - ox).astype(int), 0, gx.shape[1] - 1)
-        v = np.clip(np.rint(contact[:, 1] - oy).astype(int), 0, gx.shape[0] - 1)
-        normal = np.stack([gx[v, u], gy[v, u]], axis=1)
-        antipodal &= (normal * (sign * dirs)).sum(axis=1) >= cos_cone
-    ok = clear & antipodal
+    clear = ~((hit != 0) & (hit != lines.labels[idx][:, None, None])).reshape(len(idx), -1).any(axis=1)
+    cos_cone = np.cos(cone_rad)
+    antipodal = ((normals.at(entry) * -dirs).sum(axis=1) >= cos_cone) & (
+        (normals.at(exit_) * dirs).sum(axis=1) >= cos_cone
+    )
+    ok = np.nonzero(clear & antipodal)[0]
     angles = np.arctan2(dirs[:, 1], dirs[:, 0]) % np.pi
     return [
         GraspRect(
             (float(mid[i, 0]), float(mid[i, 1])),
             float(angles[i]),
             float(2 * inner[i]),
-            spec.finger_width_px,
-            source,
-            region.label,
+            float(lines.finger_width[idx[i]]),
+            source_names[int(lines.sources[idx[i]])],
+            int(lines.labels[idx[i]]),
         )
-        for i in np.nonzero(ok)[0]
+        for i in ok
     ]

@@ -21,10 +21,19 @@ KERNEL = np.ones((5, 5), np.uint8)
 MIN_PATCH_PX = 6
 
 
-def is_rectangular(region: Region) -> bool:
+RotatedRect = tuple[tuple[float, float], tuple[float, float], float]
+
+
+def _box(region: Region) -> RotatedRect:
+    """OpenCV's rotated bounding box of the region: ((cx, cy), (w, h), angle [deg])."""
+    (cx, cy), (w, h), angle = cv2.minAreaRect(region.hull.astype(np.float32))  # = the contour's box
+    return (float(cx), float(cy)), (float(w), float(h)), float(angle)
+
+
+def is_rectangular(region: Region, box: RotatedRect | None = None) -> bool:
     """The special case test on both fill ratios."""
     hull_area = cv2.contourArea(region.hull.astype(np.float32))
-    (_, _), (w, h), _ = cv2.minAreaRect(region.contour.astype(np.float32))
+    (_, _), (w, h), _ = box or _box(region)
     return bool(
         hull_area > 0
         and w * h > 0
@@ -33,9 +42,9 @@ def is_rectangular(region: Region) -> bool:
     )
 
 
-def rectangle_grasp(region: Region, finger_width_px: float) -> GraspRect:
+def rectangle_grasp(region: Region, finger_width_px: float, box: RotatedRect | None = None) -> GraspRect:
     """Across the short edge of the rotated bounding box, opening 1.3 x that edge."""
-    (cx, cy), (w, h), angle_deg = cv2.minAreaRect(region.contour.astype(np.float32))
+    (cx, cy), (w, h), angle_deg = box or _box(region)
     # OpenCV's angle is that of the side of length w; close across the shorter side.
     angle = np.deg2rad(angle_deg) if w <= h else np.deg2rad(angle_deg) + np.pi / 2
     return GraspRect(
@@ -66,8 +75,9 @@ def hull_patches(region: Region) -> list[tuple[float, float]]:
 
 def mip_grasps(region: Region, finger_width_px: float) -> list[GraspRect]:
     """Algorithm 1 for one region."""
-    if is_rectangular(region):
-        return [rectangle_grasp(region, finger_width_px)]
+    box = _box(region)
+    if is_rectangular(region, box):
+        return [rectangle_grasp(region, finger_width_px, box)]
     centroids = hull_patches(region)
     out = []
     for a, b in itertools.combinations(centroids, 2):

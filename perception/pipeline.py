@@ -17,13 +17,13 @@ from pydantic import Field
 from drivers.base import RGBDFrame
 from drivers.params import StrictParams
 from perception.background import BackgroundModel, BackgroundParams, split_at_depth_steps
-from perception.candidates import CandidateParams, region_candidates
-from perception.geometry import grasp_pose
+from perception.candidates import CandidateParams, frame_candidates
+from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
 from perception.scoring import GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
-from perception.validation import line_spec, validate
+from perception.validation import validate
 
 MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale background
 
@@ -99,11 +99,7 @@ class GraspDetector:
             return Detection([], [], [], "no object regions", timings)
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
-        cone = np.deg2rad(self.params.candidates.friction_cone_deg)
-        rects: list[GraspRect] = []
-        for region in regions:
-            spec = line_spec(self.params.gripper, region.top_depth, fx, cone)
-            rects.extend(region_candidates(region, labels, spec, self.params.candidates))
+        rects = frame_candidates(regions, labels, self.params.gripper, fx, self.params.candidates)
         lap("candidates")
         valid, rejected = validate(
             rects, by_label, depth, height, fx, self.params.gripper, self.params.min_valid_fraction
@@ -115,11 +111,9 @@ class GraspDetector:
         scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
         order = rank_order(np.array([v.region.height for v in valid]), scores)
         lap("scoring")
-        grasps: list[GraspPose] = []
-        angle = np.deg2rad(self.params.avoid_angle_deg)
-        for i in order:
-            v = valid[i]
-            rect = GraspRect(
+        ranked = [valid[i] for i in order]
+        rects = [
+            GraspRect(
                 v.rect.center,
                 v.rect.angle,
                 v.rect.opening,
@@ -128,19 +122,23 @@ class GraspDetector:
                 v.rect.region,
                 float(scores[i]),
             )
-            pose = grasp_pose(
-                rect,
-                v.region.top_depth,
-                v.approach_depth_m,
-                v.region.height,
-                frame.T_world_camera,
-                frame.intrinsics,
-                float(scores[i]),
-            )
-            if _near_failed(pose, avoid, self.params.avoid_radius_m, angle):
-                rejected.append(Rejected(rect, Reject.AVOIDED))
-                continue
-            grasps.append(pose)
+            for v, i in zip(ranked, order, strict=True)
+        ]
+        poses = grasp_poses(
+            rects,
+            np.array([v.region.top_depth for v in ranked]),
+            np.array([v.approach_depth_m for v in ranked]),
+            np.array([v.region.height for v in ranked]),
+            frame.T_world_camera,
+            frame.intrinsics,
+        )
+        angle = np.deg2rad(self.params.avoid_angle_deg)
+        grasps: list[GraspPose] = []
+        for pose in poses:
+            if avoid and _near_failed(pose, avoid, self.params.avoid_radius_m, angle):
+                rejected.append(Rejected(pose.rect, Reject.AVOIDED))
+            else:
+                grasps.append(pose)
         lap("to_world")
         reason = "" if grasps else "every valid grasp is near one that failed"
         return Detection(grasps, rejected, regions, reason, timings)

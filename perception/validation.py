@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perception.gripper import GripperGeometry
-from perception.lines import LineSpec, finger_samples, sample_pixels
+from perception.lines import finger_samples, sample_pixels
 from perception.types import GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
@@ -32,18 +32,6 @@ class Validated:
     opening_m: float
     approach_depth_m: float
     region: Region
-
-
-def line_spec(gripper: GripperGeometry, depth_m: float, fx: float, cone_rad: float) -> LineSpec:
-    """Gripper sizes in pixels at ``depth_m`` [m]."""
-    px = fx / depth_m
-    return LineSpec(
-        half_opening_px=max(2, round(gripper.max_opening_m * px / 2)),
-        margin_px=gripper.contact_margin_m * px,
-        finger_width_px=gripper.finger_width_m * px,
-        finger_thickness_px=gripper.finger_thickness_m * px,
-        cone_rad=cone_rad,
-    )
 
 
 def validate(

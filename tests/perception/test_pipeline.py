@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from perception.background import DepthBackground
-from perception.candidates import CandidateParams, region_candidates
+from perception.candidates import CandidateParams, frame_candidates
 from perception.gripper import GripperGeometry
 from perception.mip import hull_patches, is_rectangular, mip_grasps
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.regions import find_regions
 from perception.types import GraspRect, Reject
-from perception.validation import line_spec, validate
+from perception.validation import validate
 from tests.perception.synthetic import K, disk_mask, floor, frame, rect_mask, with_shape
 
 
@@ -38,12 +38,14 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
 def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
     regions, labels, _ = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
     (region,) = regions
-    spec = line_spec(GripperGeometry(), region.top_depth, K.fx, np.deg2rad(15))
-    grasps = region_candidates(region, labels, spec, CandidateParams(generators=("com_rotation",)))
+    grasps = frame_candidates(
+        [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
+    )
+    margin_px = GripperGeometry().contact_margin_m * K.fx / region.top_depth
     assert len(grasps) == 12  # every 15 degrees over 180, all antipodal on a circle
     for g in grasps:
         assert np.hypot(g.center[0] - 300, g.center[1] - 200) < 1.5
-        assert g.opening == pytest.approx(41 + 2 * spec.margin_px, abs=2.5)
+        assert g.opening == pytest.approx(41 + 2 * margin_px, abs=2.5)
 
 
 def test_l_shape_has_one_hull_patch_in_its_notch() -> None:
