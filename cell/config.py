@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, Field
 
 from drivers.errors import ConfigError
+from drivers.layout import CellLayout
 from drivers.params import StrictParams, validate_params
 from drivers.registry import parse_section
 from perception.pipeline import PerceptionParams
@@ -33,6 +34,7 @@ class CellConfigFile(StrictParams):
     camera: dict[str, Any]
     arm: dict[str, Any] | None = None
     gripper: dict[str, Any] | None = None
+    layout: CellLayout = CellLayout()
     perception: PerceptionParams = PerceptionParams()
 
 
@@ -60,12 +62,14 @@ class CellConfig:
     seed: int
     drivers: dict[str, DriverSection]
     perception: PerceptionParams
+    layout: CellLayout
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
         out: dict[str, Any] = {"cell_id": self.cell_id, "seed": self.seed}
         for kind, section in self.drivers.items():
             out[kind] = {"driver": section.driver, **section.params.model_dump(mode="json")}
+        out["layout"] = self.layout.model_dump(mode="json")
         out["perception"] = self.perception.model_dump(mode="json")
         return out
 
@@ -108,4 +112,4 @@ def load_config(path: Path | str) -> CellConfig:
             continue
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
-    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception)
+    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception, top.layout)

@@ -41,9 +41,9 @@ def build_drivers(config: CellConfig) -> CellDrivers:
     world = None
     if "world" in config.drivers:
         section = config.drivers["world"]
-        context = DriverContext(config.path, None, config.cell_id)
+        context = DriverContext(config.path, None, config.cell_id, config.layout)
         world = _expect(create_driver(section.driver, "world", section.params, context), World)
-    context = DriverContext(config.path, world, config.cell_id)
+    context = DriverContext(config.path, world, config.cell_id, config.layout)
     made: dict[str, Driver] = {}
     for kind in ("camera", "arm", "gripper"):
         if kind in config.drivers:

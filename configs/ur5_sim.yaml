@@ -4,9 +4,9 @@
 cell_id: ur5-sim
 seed: 0
 
-world:
-  driver: sim_world
-  time_step: 0.004166666666666667   # 240 Hz physics [s]
+layout:
+  table_size: [1.6, 1.6, 0.05]      # [m], top at z = 0
+  table_center: [0.3, 0.0]
   pick_bin:
     center: [0.45, -0.25]           # [m]
     inner_size: [0.40, 0.30]        # [m]
@@ -15,6 +15,10 @@ world:
     center: [0.45, 0.30]
     inner_size: [0.30, 0.25]
     wall_height: 0.10
+
+world:
+  driver: sim_world
+  time_step: 0.004166666666666667   # 240 Hz physics [s]
   scene:
     kind: pile                      # single | pile | packed
     objects: 8
@@ -37,3 +41,19 @@ camera:
   calibration_error:
     translation_m: [0.0, 0.0, 0.0]
     rotation_rad: [0.0, 0.0, 0.0]
+
+arm:
+  driver: sim_arm
+  robot: ur5
+  base_xyz: [0.0, 0.0, 0.0]
+  base_rpy: [0.0, 0.0, 0.0]
+
+gripper:
+  driver: sim_gripper
+  force_n: 60.0
+
+perception:
+  gripper:
+    max_opening_m: 0.085            # must match the robot's gripper (docs/robots.md)
+    finger_width_m: 0.022
+    finger_thickness_m: 0.012

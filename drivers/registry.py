@@ -19,6 +19,7 @@ from pydantic import BaseModel
 
 from drivers.base import Driver, World
 from drivers.errors import ConfigError
+from drivers.layout import CellLayout
 from drivers.params import join_key, validate_params
 
 log = logging.getLogger(__name__)
@@ -39,6 +40,7 @@ class DriverContext:
     config_file: Path | None = None
     world: World | None = None
     cell_id: str = "cell"
+    layout: CellLayout | None = None
 
 
 DriverClass = type[Driver]

@@ -16,3 +16,4 @@ class GripperGeometry(StrictParams):
         0.006, ge=0.0, description="gap left between each finger and the object when trimming [m]"
     )
     clearance_m: float = Field(0.01, ge=0.0, description="surface under a finger below the grasp [m]")
+    tcp_to_tip_m: float = Field(0.01, ge=0.0, description="the TCP sits this far above the fingertips [m]")

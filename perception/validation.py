@@ -65,7 +65,12 @@ def validate(
         finger_height = np.where(np.isfinite(hgt), hgt, -np.inf).max(axis=2).max(axis=1)  # (N,)
     finger_height = np.maximum(finger_height, 0.0)
     clearance = obj_height - finger_height
-    approach = np.clip(np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M), MIN_APPROACH_M, None)
+    # TCP depth below the object's top; the fingertips go tcp_to_tip further down.
+    approach = np.clip(
+        np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M) - gripper.tcp_to_tip_m,
+        MIN_APPROACH_M,
+        None,
+    )
     ok: list[Validated] = []
     rejected: list[Rejected] = []
     for i, rect in enumerate(rects):

@@ -18,6 +18,7 @@ import pybullet_data
 from pydantic import Field
 
 from drivers.base import World
+from drivers.layout import BinParams, CellLayout
 from drivers.errors import DriverError
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
@@ -28,17 +29,6 @@ from drivers.sim.objects import OBJECT_CLASSES, ObjectClass, ObjectSpec
 log = logging.getLogger(__name__)
 
 Vec2 = tuple[float, float]
-
-
-class BinParams(StrictParams):
-    """An open box on the table. Sizes are inner dimensions [m]."""
-
-    center: Vec2 = Field(description="xy of the bin floor's centre in the world [m]")
-    inner_size: Vec2 = (0.40, 0.30)
-    wall_height: float = Field(0.10, gt=0.0, le=0.5)
-    wall_thickness: float = Field(0.01, gt=0.0, le=0.1)
-    floor_thickness: float = Field(0.01, gt=0.0, le=0.1)
-    rgba: tuple[float, float, float, float] = (0.55, 0.55, 0.6, 1.0)
 
 
 class SceneParams(StrictParams):
@@ -62,9 +52,6 @@ class SimWorldParams(StrictParams):
     time_step: float = Field(1.0 / 240.0, gt=0.0, le=0.02, description="physics step [s]")
     solver_iterations: int = Field(50, ge=1, le=1000)
     gui: bool = False
-    table_size: tuple[float, float, float] = (1.6, 1.6, 0.05)
-    pick_bin: BinParams = BinParams(center=(0.45, -0.25))
-    place_bin: BinParams = BinParams(center=(0.45, 0.30), inner_size=(0.30, 0.25))
     scene: SceneParams = SceneParams()
 
 
@@ -96,20 +83,22 @@ class SimWorld(World):
     kind: ClassVar[str] = "world"
     Params: ClassVar[type[StrictParams]] = SimWorldParams
 
-    def __init__(self, name: str, params: SimWorldParams) -> None:
+    def __init__(self, name: str, params: SimWorldParams, layout: CellLayout | None = None) -> None:
         super().__init__(name)
         self.params = params
+        self.layout = layout or CellLayout()
         self.client = -1
         self.steps = 0
         self.scene_objects: list[SpawnedObject] = []
         self.table_id = -1
+        self.robot_body = -1  # set by the sim arm; the sim gripper drives its fingers
         self.bin_ids: list[list[int]] = []
         self._reset_hooks: list[Callable[[], None]] = []
         self._mesh_cache: dict[str, _Mesh] = {}
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimWorld:
-        return cls(name=name, params=params)
+        return cls(name, params, context.layout)
 
     # --- lifecycle -------------------------------------------------------------------------
 
@@ -148,9 +137,12 @@ class SimWorld(World):
         )
         self.steps = 0
         self.scene_objects = []
-        sx, sy, sz = self.params.table_size
-        self.table_id = self._static_box((0.3, 0.0, -sz / 2), (sx / 2, sy / 2, sz / 2), (0.75, 0.68, 0.55, 1))
-        self.bin_ids = [self._bin(self.params.pick_bin), self._bin(self.params.place_bin)]
+        sx, sy, sz = self.layout.table_size
+        tx, ty = self.layout.table_center
+        self.table_id = self._static_box((tx, ty, -sz / 2), (sx / 2, sy / 2, sz / 2), (0.75, 0.68, 0.55, 1))
+        self.bin_ids = [self._bin(self.layout.pick_bin), self._bin(self.layout.place_bin)]
+        for box in self.layout.obstacles:
+            self._static_box(box.center, tuple(s / 2 for s in box.size), (0.3, 0.3, 0.3, 1))  # type: ignore[arg-type]
         for hook in self._reset_hooks:
             hook()
 
@@ -206,11 +198,11 @@ class SimWorld(World):
 
     @property
     def pick_bin(self) -> BinGeometry:
-        return self._geometry(self.params.pick_bin)
+        return self._geometry(self.layout.pick_bin)
 
     @property
     def place_bin(self) -> BinGeometry:
-        return self._geometry(self.params.place_bin)
+        return self._geometry(self.layout.place_bin)
 
     # --- time ------------------------------------------------------------------------------
 

@@ -36,7 +36,7 @@ def write_variant(tmp_path: Path, edit: dict, drop: tuple[str, ...] = ()) -> Pat
 def test_default_config_is_valid() -> None:
     config = load_config(UR5_SIM)
     assert config.cell_id == "ur5-sim"
-    assert set(config.drivers) == {"world", "camera"}
+    assert set(config.drivers) == {"world", "camera", "arm", "gripper"}
     assert config.resolved()["camera"]["noise"]["axial_base_m"] == pytest.approx(0.0012)
 
 
@@ -79,10 +79,10 @@ def test_out_of_range_value_is_refused(tmp_path: Path) -> None:
 
 
 def test_list_index_appears_in_key_path(tmp_path: Path) -> None:
-    path = write_variant(tmp_path, {"world.pick_bin.center": [0.4, "left"]})
+    path = write_variant(tmp_path, {"layout.pick_bin.center": [0.4, "left"]})
     with pytest.raises(ConfigError) as info:
         load_config(path)
-    assert info.value.key == "world.pick_bin.center[1]"
+    assert info.value.key == "layout.pick_bin.center[1]"
 
 
 def test_missing_file(tmp_path: Path) -> None:

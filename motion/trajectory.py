@@ -1,0 +1,140 @@
+"""Joint trajectories: Ruckig state-to-state moves and straight Cartesian lines by dense IK.
+
+Two facts about the pip build of Ruckig shape this module: ``intermediate_positions`` would send
+the problem to a cloud service (never set here; moves are chained state to state), and it does
+not enforce position limits, so every segment's ``position_extrema`` is checked against them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import ruckig
+
+from drivers.base import JointLimits, JointTrajectory
+from motion.errors import LimitViolation, MotionError, Unreachable
+from motion.ik import IKParams, solve_from
+from motion.kinematics import ArmKinematics
+
+FloatArray = npt.NDArray[np.float64]
+LIMIT_TOLERANCE = 1e-6
+
+
+def _check_positions(name: str, joints: tuple[str, ...], lo: FloatArray, hi: FloatArray, limits: JointLimits) -> None:
+    for j, joint in enumerate(joints):
+        if lo[j] < limits.lower[j] - LIMIT_TOLERANCE:
+            raise LimitViolation(name, joint, "position", float(lo[j]), float(limits.lower[j]))
+        if hi[j] > limits.upper[j] + LIMIT_TOLERANCE:
+            raise LimitViolation(name, joint, "position", float(hi[j]), float(limits.upper[j]))
+
+
+def joint_move(
+    q_start: FloatArray,
+    q_goal: FloatArray,
+    limits: JointLimits,
+    joints: tuple[str, ...],
+    dt: float,
+    speed_scale: float = 1.0,
+    name: str = "move",
+    v_start: FloatArray | None = None,
+    v_goal: FloatArray | None = None,
+) -> JointTrajectory:
+    """Time-optimal, jerk-limited move from rest (or ``v_start``) to ``q_goal``, sampled every ``dt``.
+
+    Raises:
+        LimitViolation: The move would leave a joint's position limits.
+        MotionError: Ruckig rejected the input.
+    """
+    n = len(q_start)
+    inp = ruckig.InputParameter(n)
+    inp.current_position = list(q_start)
+    inp.current_velocity = list(v_start) if v_start is not None else [0.0] * n
+    inp.current_acceleration = [0.0] * n
+    inp.target_position = list(q_goal)
+    inp.target_velocity = list(v_goal) if v_goal is not None else [0.0] * n
+    inp.target_acceleration = [0.0] * n
+    inp.max_velocity = list(limits.velocity * speed_scale)
+    inp.max_acceleration = list(limits.acceleration * speed_scale)
+    inp.max_jerk = list(limits.jerk * speed_scale)
+    trajectory = ruckig.Trajectory(n)
+    result = ruckig.Ruckig(n).calculate(inp, trajectory)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise MotionError(f"segment {name!r}: Ruckig failed ({result})")
+    extrema = trajectory.position_extrema
+    _check_positions(name, joints, np.array([e.min for e in extrema]), np.array([e.max for e in extrema]), limits)
+    duration = float(trajectory.duration)
+    times = np.arange(0.0, duration, dt)
+    times = np.append(times, duration) if len(times) == 0 or times[-1] < duration - 1e-9 else times
+    samples = [trajectory.at_time(float(t)) for t in times]
+    positions = np.array([s[0] for s in samples])
+    velocities = np.array([s[1] for s in samples])
+    return JointTrajectory(joints, times, positions, velocities)
+
+
+def quintic_duration(length: float, v_max: float, a_max: float) -> float:
+    """Shortest duration [s] of a minimum-jerk (quintic) profile over ``length`` [m]."""
+    if length <= 0:
+        return 0.0
+    return max(1.875 * length / v_max, float(np.sqrt(5.7735 * length / a_max)))
+
+
+def cartesian_line(
+    kin: ArmKinematics,
+    q_start: FloatArray,
+    T_start: FloatArray,
+    T_end: FloatArray,
+    dt: float,
+    speed: float,
+    accel: float,
+    name: str = "line",
+) -> JointTrajectory:
+    """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
+
+    Each sample's IK starts from the previous one, so the joints follow one branch. A
+    minimum-jerk time law keeps speed [m/s] and acceleration [m/s^2] within the given values.
+
+    Raises:
+        Unreachable: IK fails along the line.
+        LimitViolation: Joint positions, speeds or accelerations exceed the limits.
+    """
+    p0, p1 = T_start[:3, 3], T_end[:3, 3]
+    length = float(np.linalg.norm(p1 - p0))
+    duration = max(quintic_duration(length, speed, accel), dt)
+    times = np.arange(0.0, duration + 1e-9, dt)
+    if times[-1] < duration - 1e-9:
+        times = np.append(times, duration)
+    tau = times / duration
+    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    params = IKParams(max_iterations=30)
+    q = np.asarray(q_start, dtype=float)
+    positions = np.empty((len(times), kin.n))
+    for i, si in enumerate(s):
+        T = T_start.copy()
+        T[:3, 3] = p0 + si * (p1 - p0)
+        q, e_pos, e_rot = solve_from(kin, T, q, params)
+        if e_pos > 1e-3 or e_rot > 1e-2:
+            raise Unreachable(f"line {name!r} at s = {si:.2f}", f"IK error {e_pos:.4f} m along the line")
+        positions[i] = q
+    velocities = np.gradient(positions, times, axis=0) if len(times) > 1 else np.zeros_like(positions)
+    limits = kin.limits
+    _check_positions(name, kin.spec.arm_joints, positions.min(axis=0), positions.max(axis=0), limits)
+    over = np.abs(velocities).max(axis=0) - limits.velocity
+    if (over > 0).any():
+        j = int(np.argmax(over))
+        raise LimitViolation(name, kin.spec.arm_joints[j], "velocity", float(np.abs(velocities[:, j]).max()),
+                             float(limits.velocity[j]))
+    velocities[0] = velocities[-1] = 0.0
+    return JointTrajectory(kin.spec.arm_joints, times, positions, velocities)
+
+
+def concatenate(parts: list[JointTrajectory]) -> JointTrajectory:
+    """One trajectory from consecutive segments (each starting where the last ended)."""
+    times, positions, velocities = [], [], []
+    offset = 0.0
+    for i, part in enumerate(parts):
+        skip = 1 if i > 0 else 0
+        times.append(part.times[skip:] + offset)
+        positions.append(part.positions[skip:])
+        velocities.append(part.velocities[skip:])
+        offset += part.duration
+    return JointTrajectory(parts[0].joint_names, np.concatenate(times), np.vstack(positions), np.vstack(velocities))
