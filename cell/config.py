@@ -19,6 +19,7 @@ from drivers.errors import ConfigError
 from drivers.layout import CellLayout
 from drivers.params import StrictParams, validate_params
 from drivers.registry import parse_section
+from motion.plan import PlanParams
 from perception.pipeline import PerceptionParams
 
 DRIVER_KINDS: tuple[str, ...] = ("world", "camera", "arm", "gripper")
@@ -35,6 +36,7 @@ class CellConfigFile(StrictParams):
     arm: dict[str, Any] | None = None
     gripper: dict[str, Any] | None = None
     layout: CellLayout = CellLayout()
+    motion: PlanParams = PlanParams()
     perception: PerceptionParams = PerceptionParams()
 
 
@@ -63,6 +65,7 @@ class CellConfig:
     drivers: dict[str, DriverSection]
     perception: PerceptionParams
     layout: CellLayout
+    motion: PlanParams
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
@@ -70,6 +73,7 @@ class CellConfig:
         for kind, section in self.drivers.items():
             out[kind] = {"driver": section.driver, **section.params.model_dump(mode="json")}
         out["layout"] = self.layout.model_dump(mode="json")
+        out["motion"] = self.motion.model_dump(mode="json")
         out["perception"] = self.perception.model_dump(mode="json")
         return out
 
@@ -112,4 +116,4 @@ def load_config(path: Path | str) -> CellConfig:
             continue
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
-    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception, top.layout)
+    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion)

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pydantic import Field
+
 import numpy as np
 import numpy.typing as npt
 
 from drivers.base import JointTrajectory
+from drivers.params import StrictParams
 from motion.collision import CellCollisionModel
 from motion.errors import PlanCollision
 from motion.ik import solve, solve_top_down, top_down
@@ -23,18 +26,17 @@ from motion.trajectory import cartesian_line, joint_move
 FloatArray = npt.NDArray[np.float64]
 
 
-@dataclass(frozen=True)
-class PlanParams:
+class PlanParams(StrictParams):
     """Heights [m] above the grasp or the table, speeds as a share of the joint limits."""
 
-    pregrasp_height_m: float = 0.10
-    safe_height_m: float = 0.30
-    place_height_m: float = 0.20
-    speed_scale: float = 0.5
-    line_speed_m_s: float = 0.25
-    line_accel_m_s2: float = 1.0
-    control_dt_s: float = 1.0 / 120.0
-    collision_step_s: float = 0.02
+    pregrasp_height_m: float = Field(0.10, gt=0.0, description="pre-grasp above the grasp [m]")
+    safe_height_m: float = Field(0.30, gt=0.0, description="transfer height above the table [m]")
+    place_height_m: float = Field(0.20, gt=0.0, description="release height above the place bin [m]")
+    speed_scale: float = Field(0.5, gt=0.0, le=1.0, description="share of the joint limits")
+    line_speed_m_s: float = Field(0.25, gt=0.0, le=2.0)
+    line_accel_m_s2: float = Field(1.0, gt=0.0, le=10.0)
+    control_dt_s: float = Field(1.0 / 120.0, gt=0.0, le=0.1)
+    collision_step_s: float = Field(0.02, gt=0.0)
 
 
 @dataclass(frozen=True)
@@ -111,7 +113,7 @@ def plan_pick(
     q_safe = lift.positions[-1]
     above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
     q_place = solve(kin, top_down(above_place, yaw), q_safe, seeds)
-    width = float(np.clip(opening_m, 0.0, spec.gripper.stroke_m))
+    width = float(np.clip(opening_m, spec.gripper.closed_width_m, spec.gripper.max_width_m))
     plan = PickPlan(
         steps=[
             Step("open", gripper="open", width_m=width),
@@ -120,7 +122,7 @@ def plan_pick(
             Step("close", gripper="close"),
             Step("lift", lift),
             Step("transfer", joint_move(q_safe, q_place, kin.limits, joints, dt, scale, "transfer")),
-            Step("release", gripper="open", width_m=spec.gripper.stroke_m),
+            Step("release", gripper="open", width_m=spec.gripper.max_width_m),
             Step("retreat", joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
         ],
         grasp_yaw=yaw,

@@ -29,6 +29,8 @@ class GripperSpec:
         finger_size_m: (x, y, z) of each finger box [m]: x along closing, y across, z length.
         max_force_n: Largest grip force [N].
         speed_m_s: Finger closing speed [m/s].
+        closed_width_m: Opening with both fingers fully closed [m]: 0 for fingers that meet,
+            more where the fingers are mounted apart (Baxter's slots, custom YuMi fingers).
     """
 
     stroke_m: float
@@ -36,6 +38,12 @@ class GripperSpec:
     finger_size_m: tuple[float, float, float]
     max_force_n: float
     speed_m_s: float
+    closed_width_m: float = 0.0
+
+    @property
+    def max_width_m(self) -> float:
+        """Widest opening [m]."""
+        return self.closed_width_m + self.stroke_m
 
     @property
     def tcp_offset_m(self) -> float:
@@ -134,8 +142,9 @@ def baxter() -> RobotSpec:
                        [1.70168, 1.047, 3.05418, 2.618, 3.059, 2.094, 3.059],
                        [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0], 2.0, 20.0),
         home=(0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0),
-        observe=(0.8, -0.9, 0.0, 1.4, 0.0, 1.0, 0.0),
-        gripper=GripperSpec(0.041666, (0.04, 0.08, 0.05), (0.01, 0.02, 0.06), 35.0, 0.1),
+        observe=(0.724, -1.062, -0.107, 1.465, 0.057, 1.17, 1.394),  # TCP down, beside the bins
+        # Fingers in the slots 20 mm apart: openings 20-61.7 mm (the 5 cm test box fits).
+        gripper=GripperSpec(0.041666, (0.04, 0.08, 0.05), (0.01, 0.02, 0.06), 35.0, 0.1, 0.02),
     )
 
 
@@ -157,8 +166,9 @@ def yumi() -> RobotSpec:
                        [2.84, 0.65, 2.84, 1.29, 4.9, 2.3, 3.89],
                        [3.1416, 3.1416, 3.1416, 3.1416, 6.9813, 6.9813, 6.9813], 4.0, 40.0),
         home=(0.0, -1.3, 0.0, 0.3, 0.0, 0.7, 0.0),
-        observe=(-1.0, -1.3, 0.8, 0.3, 0.0, 0.7, 0.0),
-        gripper=GripperSpec(0.05, (0.03, 0.06, 0.04), (0.008, 0.016, 0.04), 20.0, 0.025),
+        observe=(-1.515, -1.367, 2.004, 0.821, 0.541, 0.145, 0.882),  # TCP down, left of the bins
+        # Custom fingers mounted 20 mm apart on the 50 mm stroke: openings 20-70 mm.
+        gripper=GripperSpec(0.05, (0.03, 0.06, 0.04), (0.008, 0.016, 0.045), 20.0, 0.025, 0.02),
     )
 
 

@@ -62,15 +62,12 @@ def gripper_elements(flange: str, flange_rpy: tuple[float, float, float], g: Gri
         _box_link(PALM_LINK, (px, py, pz), (0.0, 0.0, pz / 2), 0.3, "0.2 0.2 0.2 1"),
     ]
     for joint, link, sign in zip(FINGER_JOINTS, FINGER_LINKS, (-1.0, 1.0), strict=True):
-        j = _joint(joint, "prismatic", PALM_LINK, link, (0.0, 0.0, pz))
+        j = _joint(joint, "prismatic", PALM_LINK, link, (sign * g.closed_width_m / 2, 0.0, pz))
         ET.SubElement(j, "axis", xyz=f"{sign:.0f} 0 0")
         ET.SubElement(j, "limit", lower="0", upper=f"{g.stroke_m / 2:.6f}", effort=f"{g.max_force_n:.1f}",
                       velocity=f"{g.speed_m_s:.3f}")
         out += [j, _box_link(link, (fx, fy, fz), (sign * fx / 2, 0.0, fz / 2), 0.05, "0.1 0.1 0.1 1")]
     tcp = ET.Element("link", name=TCP_FRAME)
-    inertial = ET.SubElement(tcp, "inertial")  # massless frames make PyBullet print warnings
-    ET.SubElement(inertial, "mass", value="0.001")
-    ET.SubElement(inertial, "inertia", ixx="1e-8", ixy="0", ixz="0", iyy="1e-8", iyz="0", izz="1e-8")
     out += [_joint("gripper_tcp_joint", "fixed", PALM_LINK, TCP_FRAME, (0.0, 0.0, g.tcp_offset_m)), tcp]
     return out
 
@@ -103,6 +100,11 @@ def compose_urdf(spec: RobotSpec) -> Path:
         elif uri and not os.path.isabs(uri):
             mesh.set("filename", str(spec.urdf.parent / uri))
     robot.extend(gripper_elements(spec.flange, spec.flange_rpy, spec.gripper))
+    for link in robot.iter("link"):
+        if link.find("inertial") is None:  # PyBullet warns on stdout about each massless link
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "mass", value="0.001")
+            ET.SubElement(inertial, "inertia", ixx="1e-8", ixy="0", ixz="0", iyy="1e-8", iyz="0", izz="1e-8")
     text = ET.tostring(robot, encoding="unicode")
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     out = cache_dir() / f"{spec.name}-{digest}.urdf"

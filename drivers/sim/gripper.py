@@ -38,6 +38,7 @@ class SimGripper(Gripper):
         self.world = world
         self._fingers: list[int] = []
         self.stroke = 0.0
+        self.closed_width = 0.0
         self.speed = 0.1
         self._force = params.force_n
 
@@ -63,6 +64,10 @@ class SimGripper(Gripper):
         self._fingers = [names[n] for n in FINGER_JOINTS]
         info = p.getJointInfo(body, self._fingers[0], physicsClientId=c)
         self.stroke = 2 * float(info[9])
+        # Fingers mounted apart leave this opening when fully closed (joint origins' x offset).
+        left = p.getJointInfo(body, self._fingers[0], physicsClientId=c)[14]
+        right = p.getJointInfo(body, self._fingers[1], physicsClientId=c)[14]
+        self.closed_width = abs(right[0] - left[0])
         self.speed = float(info[11]) or 0.1
         for link in FINGER_LINKS:
             p.changeDynamics(body, links[link], lateralFriction=self.params.finger_friction,
@@ -79,7 +84,7 @@ class SimGripper(Gripper):
 
     def _state(self) -> tuple[float, float]:
         states = p.getJointStates(self.world.robot_body, self._fingers, physicsClientId=self.world.client)
-        return float(sum(s[0] for s in states)), float(max(abs(s[1]) for s in states))
+        return self.closed_width + float(sum(s[0] for s in states)), float(max(abs(s[1]) for s in states))
 
     async def width(self) -> float:
         self._require_ready("width")
@@ -100,11 +105,11 @@ class SimGripper(Gripper):
 
     async def open(self, width: float) -> None:
         self._require_ready("open")
-        target = float(np.clip(width, 0.0, self.stroke))
-        await self._move(target / 2, self._force)
+        travel = float(np.clip(width - self.closed_width, 0.0, self.stroke))
+        await self._move(travel / 2, self._force)
 
     async def close(self, force: float) -> GripResult:
         self._require_ready("close")
         self._force = float(force)
         width = await self._move(0.0, self._force)
-        return GripResult(width, width > MIN_HOLD_WIDTH, self._force)
+        return GripResult(width, width > self.closed_width + MIN_HOLD_WIDTH, self._force)

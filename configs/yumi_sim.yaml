@@ -1,0 +1,62 @@
+# YuMi's right arm on the table with a smaller pick bin and place bin in its short reach; the
+# camera hangs 0.65 m above the table (a Kinect v1 reads from 0.5 m).
+cell_id: yumi-sim
+seed: 0
+
+layout:
+  table_size: [1.6, 1.6, 0.05]      # [m], top at z = 0
+  table_center: [0.3, 0.0]
+  pick_bin:
+    center: [0.36, -0.20]           # [m]
+    inner_size: [0.26, 0.22]        # [m]
+    wall_height: 0.07               # [m]
+  place_bin:
+    center: [0.17, -0.42]
+    inner_size: [0.18, 0.16]
+    wall_height: 0.07
+
+world:
+  driver: sim_world
+  time_step: 0.004166666666666667   # 240 Hz physics [s]
+  scene:
+    kind: pile                      # single | pile | packed
+    objects: 8
+    classes: [box, round, complex]
+    max_grasp_width: 0.06           # smart gripper with custom fingers: 20-70 mm openings [m]
+    size_range: [0.03, 0.07]        # longest side of an object [m]
+
+camera:
+  driver: sim_kinect
+  width: 640
+  height: 480
+  horizontal_fov_deg: 57.0          # Kinect v1 colour FOV 57 x 43 degrees
+  pose:
+    # Optical frame: z down onto the bin, image "down" towards the robot.
+    xyz: [0.36, -0.20, 0.65]
+    rpy: [3.141592653589793, 0.0, -1.5707963267948966]
+  noise:
+    enabled: true
+    dropout_rate: 0.002
+  calibration_error:
+    translation_m: [0.0, 0.0, 0.0]
+    rotation_rad: [0.0, 0.0, 0.0]
+
+arm:
+  driver: sim_arm
+  robot: yumi
+  base_xyz: [0.05, 0.0, 0.0]
+  base_rpy: [0.0, 0.0, 0.0]
+
+gripper:
+  driver: sim_gripper
+  force_n: 20.0                     # the smart gripper's maximum
+
+perception:
+  gripper:
+    max_opening_m: 0.07             # must match the robot's gripper (docs/robots.md)
+    finger_width_m: 0.016
+    finger_thickness_m: 0.008
+
+motion:
+  safe_height_m: 0.20               # YuMi's short arm: transfer lower, away from the wrist singularity
+  place_height_m: 0.12
