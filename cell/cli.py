@@ -169,6 +169,92 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo_parts(config: CellConfig, gui: bool = False) -> tuple[Any, Any]:
+    """Drivers and a PickDemo for a simulated cell with arm and gripper."""
+    from drivers.sim.arm import SimArm
+    from drivers.sim.pick_demo import PickDemo
+
+    drivers, world = _sim_parts(config, gui)
+    if not isinstance(drivers.arm, SimArm) or drivers.gripper is None:
+        raise ConfigError(config.path, "arm.driver", "this command needs the sim arm and gripper")
+    force = float(getattr(drivers.gripper.params, "force_n", 40.0))
+    return drivers, lambda: PickDemo(world, drivers.arm, drivers.gripper, config.layout, config.motion, force)
+
+
+def cmd_motion_demo(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    drivers, make_demo = _demo_parts(config, args.gui)
+    b = config.layout.pick_bin
+
+    async def run() -> Any:
+        async with connected(drivers):
+            return await make_demo().pick(b.center[0] + args.dx, b.center[1] + args.dy, args.yaw)
+
+    result = asyncio.run(run())
+    print(
+        f"{config.cell_id}: 5 cm box at ({result.position[0]:.3f}, {result.position[1]:.3f}) m, "
+        f"yaw {args.yaw:.2f} rad -> {result.location}; plan {1000 * result.plan_wall_s:.0f} ms wall"
+    )
+    for name, seconds in result.phases:
+        print(f"  {name:<9} {seconds:6.2f} s (sim)")
+    print(f"  {'total':<9} {sum(s for _, s in result.phases):6.2f} s (sim)")
+    return 0 if result.location == "place_bin" else 1
+
+
+def cmd_bench_motion(args: argparse.Namespace) -> int:
+    import statistics
+    import time
+
+    import numpy as np
+
+    from motion.ik import solve_top_down
+    from motion.trajectory import joint_move
+
+    rows = {}
+    for path in args.configs:
+        config = load_config(path)
+        drivers, make_demo = _demo_parts(config)
+
+        async def run(
+            config: CellConfig = config, drivers: Any = drivers, make_demo: Any = make_demo
+        ) -> dict[str, Any]:
+            async with connected(drivers):
+                demo = make_demo()
+                b = config.layout.pick_bin
+                spec, kin = demo.arm.spec, demo.kin
+                ik_ms, traj_ms = [], []
+                rng = np.random.default_rng(0)
+                for _ in range(args.repeats):
+                    x, y = np.asarray(b.center) + rng.uniform(-0.05, 0.05, 2)
+                    t0 = time.perf_counter()
+                    q, _ = solve_top_down(
+                        kin,
+                        np.array([x, y, 0.08]),
+                        float(rng.uniform(-1.5, 1.5)),
+                        np.array(spec.observe),
+                        [np.array(spec.home)],
+                    )
+                    ik_ms.append(1000 * (time.perf_counter() - t0))
+                    t0 = time.perf_counter()
+                    joint_move(np.array(spec.observe), q, spec.limits, spec.arm_joints, 1 / 120, 0.5)
+                    traj_ms.append(1000 * (time.perf_counter() - t0))
+                cycle = await demo.pick(b.center[0], b.center[1], 0.3)
+                return {
+                    "ik_ms_p50": round(statistics.median(ik_ms), 2),
+                    "trajectory_ms_p50": round(statistics.median(traj_ms), 3),
+                    "plan_ms": round(1000 * cycle.plan_wall_s, 1),
+                    "pick_cycle_sim_s": round(sum(s for _, s in cycle.phases), 2),
+                    "picks_per_hour_motion_only": round(3600 / sum(s for _, s in cycle.phases)),
+                    "phases_sim_s": {n: round(s, 2) for n, s in cycle.phases},
+                    "placed": cycle.location == "place_bin",
+                }
+
+        rows[config.cell_id] = asyncio.run(run())
+    result = {"benchmark": "motion", "speed_scale": "from each config's motion section", "cells": rows}
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cell", description="pickcell: pick-and-place cell controller")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="-v for INFO, -vv for DEBUG logs")
@@ -202,6 +288,28 @@ def build_parser() -> argparse.ArgumentParser:
     bench_perc.add_argument("--repeats", type=int, default=5, help="detections per frame")
     bench_perc.add_argument("--json", action="store_true", help="one JSON line")
     bench_perc.set_defaults(func=cmd_bench_perception)
+
+    bench_motion = bench.add_parser("motion", help="IK and trajectory times, pick-cycle duration per robot")
+    bench_motion.add_argument(
+        "configs",
+        type=Path,
+        nargs="*",
+        default=[Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")],
+    )
+    bench_motion.add_argument("--repeats", type=int, default=20)
+    bench_motion.add_argument("--json", action="store_true", help="one JSON line")
+    bench_motion.set_defaults(func=cmd_bench_motion)
+
+    motion = sub.add_parser("motion", help="motion tools").add_subparsers(
+        dest="motion_command", required=True
+    )
+    demo = motion.add_parser("demo", help="pick a 5 cm box at a known pose and place it; print phase timings")
+    demo.add_argument("config", type=Path)
+    demo.add_argument("--dx", type=float, default=0.0, help="box offset from the bin centre [m]")
+    demo.add_argument("--dy", type=float, default=0.0)
+    demo.add_argument("--yaw", type=float, default=0.3, help="box yaw [rad]")
+    demo.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
+    demo.set_defaults(func=cmd_motion_demo)
 
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")
     detect.add_argument("config", type=Path)

@@ -64,8 +64,14 @@ class CellCollisionModel:
         return None
 
 
-def bin_boxes(name: str, center: tuple[float, float], inner: tuple[float, float], wall_height: float,
-              wall: float, floor: float) -> list[CellBox]:
+def bin_boxes(
+    name: str,
+    center: tuple[float, float],
+    inner: tuple[float, float],
+    wall_height: float,
+    wall: float,
+    floor: float,
+) -> list[CellBox]:
     """Floor and four walls of an open bin standing on the table (z = 0)."""
     cx, cy = center
     lx, ly = inner
@@ -77,10 +83,20 @@ def bin_boxes(name: str, center: tuple[float, float], inner: tuple[float, float]
 
     boxes = [CellBox(f"{name}_floor", (lx + 2 * wall, ly + 2 * wall, floor), at(cx, cy, floor / 2))]
     for sign in (-1, 1):
-        boxes.append(CellBox(f"{name}_wall_x{sign:+d}", (wall, ly + 2 * wall, wall_height),
-                             at(cx + sign * (lx / 2 + wall / 2), cy, floor + wall_height / 2)))
-        boxes.append(CellBox(f"{name}_wall_y{sign:+d}", (lx, wall, wall_height),
-                             at(cx, cy + sign * (ly / 2 + wall / 2), floor + wall_height / 2)))
+        boxes.append(
+            CellBox(
+                f"{name}_wall_x{sign:+d}",
+                (wall, ly + 2 * wall, wall_height),
+                at(cx + sign * (lx / 2 + wall / 2), cy, floor + wall_height / 2),
+            )
+        )
+        boxes.append(
+            CellBox(
+                f"{name}_wall_y{sign:+d}",
+                (lx, wall, wall_height),
+                at(cx, cy + sign * (ly / 2 + wall / 2), floor + wall_height / 2),
+            )
+        )
     return boxes
 
 

@@ -45,5 +45,11 @@ class LimitViolation(MotionError):
     kind = "unreachable"
 
     def __init__(self, segment: str, joint: str, quantity: str, value: float, limit: float) -> None:
-        self.segment, self.joint, self.quantity, self.value, self.limit = segment, joint, quantity, value, limit
+        self.segment, self.joint, self.quantity, self.value, self.limit = (
+            segment,
+            joint,
+            quantity,
+            value,
+            limit,
+        )
         super().__init__(f"segment {segment!r}: {joint} {quantity} {value:.4g} exceeds {limit:.4g}")

@@ -47,7 +47,9 @@ def _describe(T: FloatArray) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, yaw {np.degrees(yaw):.0f} deg"
 
 
-def solve_from(kin: ArmKinematics, T_world_target: FloatArray, seed: FloatArray, params: IKParams) -> tuple[FloatArray, float, float]:
+def solve_from(
+    kin: ArmKinematics, T_world_target: FloatArray, seed: FloatArray, params: IKParams
+) -> tuple[FloatArray, float, float]:
     """One DLS run from ``seed``; returns (q, position error [m], rotation error [rad])."""
     target = pin.SE3(kin.T_base_world @ T_world_target)
     q = kin.clip(np.asarray(seed, dtype=float))
@@ -55,7 +57,10 @@ def solve_from(kin: ArmKinematics, T_world_target: FloatArray, seed: FloatArray,
     for _ in range(params.max_iterations):
         current = kin.fk_se3(q)
         err = pin.log6(current.actInv(target)).vector
-        if np.linalg.norm(err[:3]) < params.tol_position_m and np.linalg.norm(err[3:]) < params.tol_rotation_rad:
+        if (
+            np.linalg.norm(err[:3]) < params.tol_position_m
+            and np.linalg.norm(err[3:]) < params.tol_rotation_rad
+        ):
             break
         J = kin.local_jacobian(q)
         dq = J.T @ np.linalg.solve(J @ J.T + params.damping * np.eye(6), err)
@@ -95,8 +100,10 @@ def solve(
             if seed is seeds[0]:
                 break  # the current configuration converged: nearest by construction
     if not solutions:
-        raise Unreachable(_describe(T_world_target), f"IK did not converge from {len(seeds)} seeds "
-                          f"(best position error {best_err:.3f} m)")
+        raise Unreachable(
+            _describe(T_world_target),
+            f"IK did not converge from {len(seeds)} seeds (best position error {best_err:.3f} m)",
+        )
     return min(solutions, key=lambda q: float(np.abs(q - q_current).sum()))
 
 

@@ -20,7 +20,9 @@ FloatArray = npt.NDArray[np.float64]
 class ArmKinematics:
     """Forward kinematics and Jacobians of the TCP for the arm joints of ``spec``."""
 
-    def __init__(self, spec: RobotSpec, T_world_base: FloatArray | None = None, fingers_open: bool = True) -> None:
+    def __init__(
+        self, spec: RobotSpec, T_world_base: FloatArray | None = None, fingers_open: bool = True
+    ) -> None:
         self.spec = spec
         self.urdf = compose_urdf(spec)
         self.T_world_base = np.eye(4) if T_world_base is None else np.asarray(T_world_base, dtype=float)

@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pydantic import Field
-
 import numpy as np
 import numpy.typing as npt
+from pydantic import Field
 
 from drivers.base import JointTrajectory
 from drivers.params import StrictParams
@@ -67,8 +66,8 @@ def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) 
     traj = step.trajectory
     if traj is None:
         return
-    stride = max(1, int(round(every_s / max(traj.times[1] - traj.times[0], 1e-6)))) if len(traj.times) > 1 else 1
-    indices = list(range(0, len(traj.times), stride)) + [len(traj.times) - 1]
+    stride = max(1, round(every_s / max(traj.times[1] - traj.times[0], 1e-6))) if len(traj.times) > 1 else 1
+    indices = [*list(range(0, len(traj.times), stride)), len(traj.times) - 1]
     for i in indices:
         pair = collision.first_collision(traj.positions[i])
         if pair is not None:
@@ -107,9 +106,13 @@ def plan_pick(
     safe = grasp_position.copy()
     safe[2] = max(params.safe_height_m, pre[2])
     T_safe = top_down(safe, yaw)
-    approach = cartesian_line(kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach")
+    approach = cartesian_line(
+        kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach"
+    )
     q_grasp = approach.positions[-1]
-    lift = cartesian_line(kin, q_grasp, T_grasp, T_safe, dt, params.line_speed_m_s, params.line_accel_m_s2, "lift")
+    lift = cartesian_line(
+        kin, q_grasp, T_grasp, T_safe, dt, params.line_speed_m_s, params.line_accel_m_s2, "lift"
+    )
     q_safe = lift.positions[-1]
     above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
     q_place = solve(kin, top_down(above_place, yaw), q_safe, seeds)

@@ -87,15 +87,14 @@ def _example_robot_data() -> Path:
         root = Path(entry) / ROBOTS_DIR
         if root.is_dir():
             return root
-    raise MotionError(f"example-robot-data not found ({ROBOTS_DIR} under site-packages); "
-                      "pip install example-robot-data")
+    raise MotionError(
+        f"example-robot-data not found ({ROBOTS_DIR} under site-packages); pip install example-robot-data"
+    )
 
 
 def _limits(lower: list[float], upper: list[float], vel: list[float], acc: float, jerk: float) -> JointLimits:
     n = len(lower)
-    return JointLimits(
-        np.array(lower), np.array(upper), np.array(vel), np.full(n, acc), np.full(n, jerk)
-    )
+    return JointLimits(np.array(lower), np.array(upper), np.array(vel), np.full(n, acc), np.full(n, jerk))
 
 
 def ur5() -> RobotSpec:
@@ -106,15 +105,26 @@ def ur5() -> RobotSpec:
         name="ur5",
         urdf=root / "ur_description/urdf/ur5_robot.urdf",
         package_root=root.parents[1],
-        arm_joints=("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-                    "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"),
+        arm_joints=(
+            "shoulder_pan_joint",
+            "shoulder_lift_joint",
+            "elbow_joint",
+            "wrist_1_joint",
+            "wrist_2_joint",
+            "wrist_3_joint",
+        ),
         flange="tool0",
         flange_rpy=(0.0, 0.0, 0.0),
         strip_prefixes=(),
         # Position limits: ROS description (elbow restricted to +-pi); velocity pi rad/s (UR data);
         # acceleration 5 rad/s^2 (UR ROS 2 driver's MoveIt limits); jerk not published: 50 rad/s^3.
-        limits=_limits([-two_pi, -two_pi, -np.pi, -two_pi, -two_pi, -two_pi],
-                       [two_pi, two_pi, np.pi, two_pi, two_pi, two_pi], [np.pi] * 6, 5.0, 50.0),
+        limits=_limits(
+            [-two_pi, -two_pi, -np.pi, -two_pi, -two_pi, -two_pi],
+            [two_pi, two_pi, np.pi, two_pi, two_pi, two_pi],
+            [np.pi] * 6,
+            5.0,
+            50.0,
+        ),
         home=(0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
         observe=(1.2, -1.9, 1.9, -1.57, -1.57, 0.0),
         gripper=GripperSpec(0.085, (0.05, 0.09, 0.07), (0.012, 0.022, 0.055), 100.0, 0.1),
@@ -138,9 +148,13 @@ def baxter() -> RobotSpec:
         strip_prefixes=("l_gripper", "left_gripper", "left_endpoint"),
         # Position and velocity limits: baxter_description URDF / Rethink SDK wiki; acceleration
         # and jerk not published: 2 rad/s^2 and 20 rad/s^3, conservative for a series-elastic arm.
-        limits=_limits([-1.70168, -2.147, -3.05418, -0.05, -3.059, -1.5708, -3.059],
-                       [1.70168, 1.047, 3.05418, 2.618, 3.059, 2.094, 3.059],
-                       [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0], 2.0, 20.0),
+        limits=_limits(
+            [-1.70168, -2.147, -3.05418, -0.05, -3.059, -1.5708, -3.059],
+            [1.70168, 1.047, 3.05418, 2.618, 3.059, 2.094, 3.059],
+            [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0],
+            2.0,
+            20.0,
+        ),
         home=(0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0),
         observe=(0.724, -1.062, -0.107, 1.465, 0.057, 1.17, 1.394),  # TCP down, beside the bins
         # Fingers in the slots 20 mm apart: openings 20-61.7 mm (the 5 cm test box fits).
@@ -155,16 +169,27 @@ def yumi() -> RobotSpec:
         name="yumi",
         urdf=data / "yumi_right_arm.urdf",
         package_root=data,
-        arm_joints=("yumi_joint_1_r", "yumi_joint_2_r", "yumi_joint_7_r", "yumi_joint_3_r",
-                    "yumi_joint_4_r", "yumi_joint_5_r", "yumi_joint_6_r"),
+        arm_joints=(
+            "yumi_joint_1_r",
+            "yumi_joint_2_r",
+            "yumi_joint_7_r",
+            "yumi_joint_3_r",
+            "yumi_joint_4_r",
+            "yumi_joint_5_r",
+            "yumi_joint_6_r",
+        ),
         flange="yumi_flange_r",  # link_7 + 7 mm, yaw pi, where the smart gripper mounts
         flange_rpy=(0.0, 0.0, 0.0),
         strip_prefixes=(),
         # Position limits: MoveIt's joint_limits.yaml (tighter than the URDF); velocities from the
         # URDF (180 and 400 deg/s); acceleration and jerk not published: 4 rad/s^2, 40 rad/s^3.
-        limits=_limits([-2.84, -2.4, -2.84, -2.0, -4.9, -1.43, -3.89],
-                       [2.84, 0.65, 2.84, 1.29, 4.9, 2.3, 3.89],
-                       [3.1416, 3.1416, 3.1416, 3.1416, 6.9813, 6.9813, 6.9813], 4.0, 40.0),
+        limits=_limits(
+            [-2.84, -2.4, -2.84, -2.0, -4.9, -1.43, -3.89],
+            [2.84, 0.65, 2.84, 1.29, 4.9, 2.3, 3.89],
+            [3.1416, 3.1416, 3.1416, 3.1416, 6.9813, 6.9813, 6.9813],
+            4.0,
+            40.0,
+        ),
         home=(0.0, -1.3, 0.0, 0.3, 0.0, 0.7, 0.0),
         observe=(-1.515, -1.367, 2.004, 0.821, 0.541, 0.145, 0.882),  # TCP down, left of the bins
         # Custom fingers mounted 20 mm apart on the 50 mm stroke: openings 20-70 mm.

@@ -20,7 +20,9 @@ FloatArray = npt.NDArray[np.float64]
 LIMIT_TOLERANCE = 1e-6
 
 
-def _check_positions(name: str, joints: tuple[str, ...], lo: FloatArray, hi: FloatArray, limits: JointLimits) -> None:
+def _check_positions(
+    name: str, joints: tuple[str, ...], lo: FloatArray, hi: FloatArray, limits: JointLimits
+) -> None:
     for j, joint in enumerate(joints):
         if lo[j] < limits.lower[j] - LIMIT_TOLERANCE:
             raise LimitViolation(name, joint, "position", float(lo[j]), float(limits.lower[j]))
@@ -61,7 +63,9 @@ def joint_move(
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise MotionError(f"segment {name!r}: Ruckig failed ({result})")
     extrema = trajectory.position_extrema
-    _check_positions(name, joints, np.array([e.min for e in extrema]), np.array([e.max for e in extrema]), limits)
+    _check_positions(
+        name, joints, np.array([e.min for e in extrema]), np.array([e.max for e in extrema]), limits
+    )
     duration = float(trajectory.duration)
     times = np.arange(0.0, duration, dt)
     times = np.append(times, duration) if len(times) == 0 or times[-1] < duration - 1e-9 else times
@@ -105,7 +109,7 @@ def cartesian_line(
         times = np.append(times, duration)
     tau = times / duration
     s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-    params = IKParams(max_iterations=30)
+    params = IKParams(max_iterations=100)
     q = np.asarray(q_start, dtype=float)
     positions = np.empty((len(times), kin.n))
     for i, si in enumerate(s):
@@ -115,14 +119,21 @@ def cartesian_line(
         if e_pos > 1e-3 or e_rot > 1e-2:
             raise Unreachable(f"line {name!r} at s = {si:.2f}", f"IK error {e_pos:.4f} m along the line")
         positions[i] = q
-    velocities = np.gradient(positions, times, axis=0) if len(times) > 1 else np.zeros_like(positions)
+    velocities: FloatArray = (
+        np.asarray(np.gradient(positions, times, axis=0)) if len(times) > 1 else np.zeros_like(positions)
+    )
     limits = kin.limits
     _check_positions(name, kin.spec.arm_joints, positions.min(axis=0), positions.max(axis=0), limits)
     over = np.abs(velocities).max(axis=0) - limits.velocity
     if (over > 0).any():
         j = int(np.argmax(over))
-        raise LimitViolation(name, kin.spec.arm_joints[j], "velocity", float(np.abs(velocities[:, j]).max()),
-                             float(limits.velocity[j]))
+        raise LimitViolation(
+            name,
+            kin.spec.arm_joints[j],
+            "velocity",
+            float(np.abs(velocities[:, j]).max()),
+            float(limits.velocity[j]),
+        )
     velocities[0] = velocities[-1] = 0.0
     return JointTrajectory(kin.spec.arm_joints, times, positions, velocities)
 
@@ -137,4 +148,6 @@ def concatenate(parts: list[JointTrajectory]) -> JointTrajectory:
         positions.append(part.positions[skip:])
         velocities.append(part.velocities[skip:])
         offset += part.duration
-    return JointTrajectory(parts[0].joint_names, np.concatenate(times), np.vstack(positions), np.vstack(velocities))
+    return JointTrajectory(
+        parts[0].joint_names, np.concatenate(times), np.vstack(positions), np.vstack(velocities)
+    )

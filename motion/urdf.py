@@ -26,8 +26,9 @@ def cache_dir() -> Path:
     return Path(base) / "pickcell" / "urdf"
 
 
-def _box_link(name: str, size: tuple[float, float, float], xyz: tuple[float, float, float], mass: float,
-              rgba: str) -> ET.Element:
+def _box_link(
+    name: str, size: tuple[float, float, float], xyz: tuple[float, float, float], mass: float, rgba: str
+) -> ET.Element:
     link = ET.Element("link", name=name)
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz="0 0 0")
@@ -44,12 +45,20 @@ def _box_link(name: str, size: tuple[float, float, float], xyz: tuple[float, flo
     return link
 
 
-def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
-           rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ET.Element:
+def _joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: tuple[float, float, float],
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> ET.Element:
     joint = ET.Element("joint", name=name, type=kind)
     ET.SubElement(joint, "parent", link=parent)
     ET.SubElement(joint, "child", link=child)
-    ET.SubElement(joint, "origin", xyz=" ".join(f"{v:.6f}" for v in xyz), rpy=" ".join(f"{v:.6f}" for v in rpy))
+    ET.SubElement(
+        joint, "origin", xyz=" ".join(f"{v:.6f}" for v in xyz), rpy=" ".join(f"{v:.6f}" for v in rpy)
+    )
     return joint
 
 
@@ -64,8 +73,14 @@ def gripper_elements(flange: str, flange_rpy: tuple[float, float, float], g: Gri
     for joint, link, sign in zip(FINGER_JOINTS, FINGER_LINKS, (-1.0, 1.0), strict=True):
         j = _joint(joint, "prismatic", PALM_LINK, link, (sign * g.closed_width_m / 2, 0.0, pz))
         ET.SubElement(j, "axis", xyz=f"{sign:.0f} 0 0")
-        ET.SubElement(j, "limit", lower="0", upper=f"{g.stroke_m / 2:.6f}", effort=f"{g.max_force_n:.1f}",
-                      velocity=f"{g.speed_m_s:.3f}")
+        ET.SubElement(
+            j,
+            "limit",
+            lower="0",
+            upper=f"{g.stroke_m / 2:.6f}",
+            effort=f"{g.max_force_n:.1f}",
+            velocity=f"{g.speed_m_s:.3f}",
+        )
         out += [j, _box_link(link, (fx, fy, fz), (sign * fx / 2, 0.0, fz / 2), 0.05, "0.1 0.1 0.1 1")]
     tcp = ET.Element("link", name=TCP_FRAME)
     out += [_joint("gripper_tcp_joint", "fixed", PALM_LINK, TCP_FRAME, (0.0, 0.0, g.tcp_offset_m)), tcp]

@@ -68,14 +68,21 @@ class SimArm(Arm):
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimArm:
         if not isinstance(context.world, SimWorld):
-            raise ConfigError(context.config_file, "arm.driver", f"{name} needs a 'world: {{driver: sim_world}}' section")
+            raise ConfigError(
+                context.config_file, "arm.driver", f"{name} needs a 'world: {{driver: sim_world}}' section"
+            )
         return cls(name, params, context.world)
 
     @property
     def model(self) -> ArmModel:
         if self._model is None:
-            self._model = ArmModel(str(compose_urdf(self.spec)), self.spec.arm_joints, TCP_FRAME,
-                                   self.spec.limits, self.T_world_base)
+            self._model = ArmModel(
+                str(compose_urdf(self.spec)),
+                self.spec.arm_joints,
+                TCP_FRAME,
+                self.spec.limits,
+                self.T_world_base,
+            )
         return self._model
 
     async def _connect(self) -> None:
@@ -91,17 +98,28 @@ class SimArm(Arm):
         """(Re)create the robot body at the observe pose; the world calls this after a rebuild."""
         c = self.world.client
         quat = quat_xyzw_from_R(self.T_world_base[:3, :3])
-        self.body = int(p.loadURDF(self.model.urdf_path, self.T_world_base[:3, 3].tolist(), quat.tolist(),
-                                   useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c))
-        names = {p.getJointInfo(self.body, j, physicsClientId=c)[1].decode(): j
-                 for j in range(p.getNumJoints(self.body, physicsClientId=c))}
+        self.body = int(
+            p.loadURDF(
+                self.model.urdf_path,
+                self.T_world_base[:3, 3].tolist(),
+                quat.tolist(),
+                useFixedBase=True,
+                flags=p.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=c,
+            )
+        )
+        names = {
+            p.getJointInfo(self.body, j, physicsClientId=c)[1].decode(): j
+            for j in range(p.getNumJoints(self.body, physicsClientId=c))
+        }
         missing = [n for n in self.spec.arm_joints if n not in names]
         if missing:
             raise DriverError(self.name, f"URDF lacks joints {missing}")
         self._joint_index = [names[n] for n in self.spec.arm_joints]
         self.joint_indices_by_name = names
-        self._efforts = np.array([max(p.getJointInfo(self.body, j, physicsClientId=c)[10], 50.0)
-                                  for j in self._joint_index])
+        self._efforts = np.array(
+            [max(p.getJointInfo(self.body, j, physicsClientId=c)[10], 50.0) for j in self._joint_index]
+        )
         for j, q in zip(self._joint_index, self.spec.observe, strict=True):
             p.resetJointState(self.body, j, q, 0.0, physicsClientId=c)
         self._hold(np.array(self.spec.observe))
@@ -110,7 +128,9 @@ class SimArm(Arm):
 
     def _hold(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
         p.setJointMotorControlArray(
-            self.body, self._joint_index, p.POSITION_CONTROL,
+            self.body,
+            self._joint_index,
+            p.POSITION_CONTROL,
             targetPositions=q.tolist(),
             targetVelocities=(v if v is not None else np.zeros_like(q)).tolist(),
             forces=self._efforts.tolist(),
@@ -143,7 +163,9 @@ class SimArm(Arm):
         if self._protective:
             raise DriverError(self.name, "in protective stop: recover before moving")
         if trajectory.joint_names != self.spec.arm_joints:
-            raise DriverError(self.name, f"trajectory joints {trajectory.joint_names} are not {self.spec.arm_joints}")
+            raise DriverError(
+                self.name, f"trajectory joints {trajectory.joint_names} are not {self.spec.arm_joints}"
+            )
         q_now, _ = self._read()
         start_error = float(np.abs(q_now - trajectory.positions[0]).max())
         if start_error > 0.02:
@@ -167,8 +189,11 @@ class SimArm(Arm):
                 if np.abs(q - trajectory.positions[i]).max() > self.params.tracking_error_rad:
                     self._protective = True
                     self._hold(q)
-                    log.warning("%s: protective stop, tracking error beyond %.2f rad", self.name,
-                                self.params.tracking_error_rad)
+                    log.warning(
+                        "%s: protective stop, tracking error beyond %.2f rad",
+                        self.name,
+                        self.params.tracking_error_rad,
+                    )
                     return await self._result(ExecutionOutcome.PROTECTIVE_STOP, t0)
             # Settle onto the final sample.
             self._hold(trajectory.positions[-1])
@@ -189,8 +214,16 @@ class SimArm(Arm):
 
     async def _brake(self) -> None:
         q, v = self._read()
-        brake = joint_move(q, q + v * 0.05, self.spec.limits, self.spec.arm_joints,
-                           self.world.params.time_step, 1.0, "brake", v_start=v)
+        brake = joint_move(
+            q,
+            q + v * 0.05,
+            self.spec.limits,
+            self.spec.arm_joints,
+            self.world.params.time_step,
+            1.0,
+            "brake",
+            v_start=v,
+        )
         for i in range(1, len(brake.times)):
             self._hold(brake.positions[i], brake.velocities[i])
             self.world.step()

@@ -11,7 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import Field
 
-from drivers.base import GripResult, Gripper
+from drivers.base import Gripper, GripResult
 from drivers.errors import ConfigError, DriverError
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
@@ -45,7 +45,11 @@ class SimGripper(Gripper):
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimGripper:
         if not isinstance(context.world, SimWorld):
-            raise ConfigError(context.config_file, "gripper.driver", f"{name} needs a 'world: {{driver: sim_world}}' section")
+            raise ConfigError(
+                context.config_file,
+                "gripper.driver",
+                f"{name} needs a 'world: {{driver: sim_world}}' section",
+            )
         return cls(name, params, context.world)
 
     async def _connect(self) -> None:
@@ -59,8 +63,14 @@ class SimGripper(Gripper):
 
     def _attach(self) -> None:
         c, body = self.world.client, self.world.robot_body
-        names = {p.getJointInfo(body, j, physicsClientId=c)[1].decode(): j for j in range(p.getNumJoints(body, physicsClientId=c))}
-        links = {p.getJointInfo(body, j, physicsClientId=c)[12].decode(): j for j in range(p.getNumJoints(body, physicsClientId=c))}
+        names = {
+            p.getJointInfo(body, j, physicsClientId=c)[1].decode(): j
+            for j in range(p.getNumJoints(body, physicsClientId=c))
+        }
+        links = {
+            p.getJointInfo(body, j, physicsClientId=c)[12].decode(): j
+            for j in range(p.getNumJoints(body, physicsClientId=c))
+        }
         self._fingers = [names[n] for n in FINGER_JOINTS]
         info = p.getJointInfo(body, self._fingers[0], physicsClientId=c)
         self.stroke = 2 * float(info[9])
@@ -70,17 +80,30 @@ class SimGripper(Gripper):
         self.closed_width = abs(right[0] - left[0])
         self.speed = float(info[11]) or 0.1
         for link in FINGER_LINKS:
-            p.changeDynamics(body, links[link], lateralFriction=self.params.finger_friction,
-                             spinningFriction=0.01, frictionAnchor=True, physicsClientId=c)
+            p.changeDynamics(
+                body,
+                links[link],
+                lateralFriction=self.params.finger_friction,
+                spinningFriction=0.01,
+                frictionAnchor=True,
+                physicsClientId=c,
+            )
         for j in self._fingers:
             p.resetJointState(body, j, self.stroke / 2, 0.0, physicsClientId=c)
         self._drive(self.stroke / 2, self._force)
 
     def _drive(self, per_finger: float, force: float) -> None:
         for j in self._fingers:
-            p.setJointMotorControl2(self.world.robot_body, j, p.POSITION_CONTROL, targetPosition=per_finger,
-                                    force=force, maxVelocity=self.speed, positionGain=0.2,
-                                    physicsClientId=self.world.client)
+            p.setJointMotorControl2(
+                self.world.robot_body,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=per_finger,
+                force=force,
+                maxVelocity=self.speed,
+                positionGain=0.2,
+                physicsClientId=self.world.client,
+            )
 
     def _state(self) -> tuple[float, float]:
         states = p.getJointStates(self.world.robot_body, self._fingers, physicsClientId=self.world.client)

@@ -18,8 +18,8 @@ import pybullet_data
 from pydantic import Field
 
 from drivers.base import World
-from drivers.layout import BinParams, CellLayout
 from drivers.errors import DriverError
+from drivers.layout import BinParams, CellLayout
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p

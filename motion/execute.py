@@ -10,7 +10,7 @@ import logging
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
 
-from drivers.base import Arm, ExecutionOutcome, GripResult, Gripper
+from drivers.base import Arm, ExecutionOutcome, Gripper, GripResult
 from drivers.errors import DriverError
 from motion.plan import PickPlan, Step
 
@@ -34,7 +34,9 @@ class PickRun:
     outcome: ExecutionOutcome
 
 
-async def run_step(step: Step, arm: Arm, gripper: Gripper, force_n: float, clock: Callable[[], float]) -> tuple[PhaseTiming, GripResult | None, ExecutionOutcome]:
+async def run_step(
+    step: Step, arm: Arm, gripper: Gripper, force_n: float, clock: Callable[[], float]
+) -> tuple[PhaseTiming, GripResult | None, ExecutionOutcome]:
     """Execute one step; the arm is stopped if this is cancelled or fails mid-motion."""
     t0 = clock()
     grip = None

@@ -1,0 +1,133 @@
+"""Sim arm and gripper: picks of a 5 cm box over a 3x3 grid at two yaws land in the place bin
+(box poses from ground truth, in the test only); bad targets raise typed errors and nothing moves.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from cell.config import load_config
+from cell.hardware import CellDrivers, build_drivers
+from drivers.base import ExecutionOutcome
+from drivers.sim.arm import SimArm
+from drivers.sim.pick_demo import PickDemo, grid_poses
+from motion.errors import PlanCollision, Unreachable
+from motion.plan import plan_pick
+from motion.trajectory import joint_move
+from tests.conftest import REPO
+
+
+def connected_cell(robot: str) -> tuple[CellDrivers, PickDemo]:
+    config = load_config(REPO / "configs" / f"{robot}_sim.yaml")
+    drivers = build_drivers(config)
+
+    async def setup() -> None:
+        for d in drivers.all():
+            await d.setup()
+
+    asyncio.run(setup())
+    assert isinstance(drivers.arm, SimArm) and drivers.gripper is not None
+    demo = PickDemo(
+        drivers.world,
+        drivers.arm,
+        drivers.gripper,
+        config.layout,
+        config.motion,  # type: ignore[arg-type]
+        float(drivers.gripper.params.force_n),
+    )  # type: ignore[attr-defined]
+    return drivers, demo
+
+
+@pytest.fixture(params=["ur5", "baxter", "yumi"])
+def cell(request: pytest.FixtureRequest) -> Iterator[tuple[CellDrivers, PickDemo]]:
+    drivers, demo = connected_cell(request.param)
+    yield drivers, demo
+
+    async def teardown() -> None:
+        for d in reversed(drivers.all()):
+            await d.shutdown()
+
+    asyncio.run(teardown())
+
+
+def test_grid_of_18_picks_lands_at_least_17_in_the_place_bin(cell: tuple[CellDrivers, PickDemo]) -> None:
+    _, demo = cell
+
+    async def run() -> list[str]:
+        return [(await demo.pick(x, y, yaw)).location for x, y, yaw in grid_poses(demo.layout)]
+
+    locations = asyncio.run(run())
+    assert len(locations) == 18
+    assert locations.count("place_bin") >= 17, locations
+
+
+def test_unreachable_and_colliding_targets_raise_and_the_arm_stays_still(
+    cell: tuple[CellDrivers, PickDemo],
+) -> None:
+    _drivers, demo = cell
+    arm = demo.arm
+    b = demo.layout.pick_bin
+    place = np.array([*demo.layout.place_bin.center, 0.05])
+
+    async def run() -> None:
+        before = (await arm.joint_state()).position
+        with pytest.raises(Unreachable):
+            plan_pick(demo.kin, demo.collision, before, np.array([3.0, 0.0, 0.05]), 0.0, 0.05, place)
+        # A grasp on the bin's near wall, 2 cm below its top edge, fingers along the wall.
+        wall_x = b.center[0] - b.inner_size[0] / 2 - b.wall_thickness / 2
+        inside_wall = np.array([wall_x, b.center[1], b.floor_thickness + b.wall_height - 0.02])
+        with pytest.raises(PlanCollision) as info:
+            plan_pick(demo.kin, demo.collision, before, inside_wall, np.pi / 2, 0.05, place, demo.plan_params)
+        assert info.value.pair[1].startswith("cell/pick_bin")
+        demo.world.step(60)
+        after = (await arm.joint_state()).position
+        np.testing.assert_allclose(after, before, atol=1e-3)
+
+    asyncio.run(run())
+
+
+def test_stop_mid_trajectory_brakes_and_reports_stopped() -> None:
+    _drivers, demo = connected_cell("ur5")
+    arm = demo.arm
+    spec = arm.spec
+
+    async def run() -> None:
+        q0 = (await arm.joint_state()).position
+        traj = joint_move(q0, np.array(spec.home), spec.limits, spec.arm_joints, 1 / 120, 0.5)
+        task = asyncio.create_task(arm.execute(traj))
+        for _ in range(5):
+            await asyncio.sleep(0)
+        await arm.stop()
+        result = await task
+        assert result.outcome is ExecutionOutcome.STOPPED
+        assert result.duration_s < traj.duration
+        demo.world.step(120)
+        state = await arm.joint_state()
+        assert np.abs(state.velocity).max() < 0.05
+        assert np.abs(state.position - np.array(spec.home)).max() > 0.05  # it did not finish the move
+
+    asyncio.run(run())
+
+
+def test_cancelling_execute_stops_the_arm() -> None:
+    _drivers, demo = connected_cell("ur5")
+    arm = demo.arm
+    spec = arm.spec
+
+    async def run() -> None:
+        q0 = (await arm.joint_state()).position
+        traj = joint_move(q0, np.array(spec.home), spec.limits, spec.arm_joints, 1 / 120, 0.5)
+        task = asyncio.create_task(arm.execute(traj))
+        for _ in range(5):
+            await asyncio.sleep(0)
+        task.cancel()
+        with pytest.raises(asyncio.CancelledError):
+            await task
+        demo.world.step(120)
+        assert np.abs((await arm.joint_state()).velocity).max() < 0.05
+
+    asyncio.run(run())

@@ -1,0 +1,57 @@
+"""Trajectories stay inside the robots' limits; a move that would leave them is refused."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from motion.errors import LimitViolation
+from motion.robots import robot_spec
+from motion.trajectory import concatenate, joint_move
+
+UR5 = robot_spec("ur5")
+YUMI = robot_spec("yumi")
+DT = 1.0 / 120.0
+
+
+def configs(spec, n: int):  # type: ignore[no-untyped-def]
+    lo, hi = spec.limits.lower, spec.limits.upper
+    return st.lists(
+        st.lists(st.floats(0.05, 0.95), min_size=len(lo), max_size=len(lo)), min_size=n, max_size=n
+    ).map(lambda rows: [lo + np.array(r) * (hi - lo) for r in rows])
+
+
+@pytest.mark.parametrize("spec", [UR5, YUMI], ids=["ur5", "yumi"])
+@settings(max_examples=25, deadline=None)
+@given(data=st.data())
+def test_chained_moves_never_exceed_limits(spec, data) -> None:  # type: ignore[no-untyped-def]
+    waypoints = data.draw(configs(spec, 4))
+    scale = data.draw(st.floats(0.2, 1.0))
+    parts = [
+        joint_move(a, b, spec.limits, spec.arm_joints, DT, scale, f"seg{i}")
+        for i, (a, b) in enumerate(itertools.pairwise(waypoints))
+    ]
+    traj = concatenate(parts)
+    lim = spec.limits
+    assert np.all(np.diff(traj.times) > 0)
+    assert np.all(traj.positions >= lim.lower - 1e-6) and np.all(traj.positions <= lim.upper + 1e-6)
+    assert np.all(np.abs(traj.velocities) <= lim.velocity * scale + 1e-6)
+    accel = np.diff(traj.velocities, axis=0) / np.diff(traj.times)[:, None]
+    assert np.all(np.abs(accel) <= lim.acceleration * scale * 1.02 + 1e-6)
+    np.testing.assert_allclose(traj.positions[-1], waypoints[-1], atol=1e-6)
+
+
+def test_move_that_would_overshoot_a_position_limit_is_refused() -> None:
+    lim = YUMI.limits
+    start = lim.upper - 0.02
+    # Already moving fast toward the upper limits: braking takes it past them.
+    with pytest.raises(LimitViolation) as info:
+        joint_move(
+            start, start - 0.01, lim, YUMI.arm_joints, DT, 1.0, "overshoot", v_start=lim.velocity * 0.9
+        )
+    assert info.value.quantity == "position"
+    assert info.value.value > info.value.limit
