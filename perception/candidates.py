@@ -19,7 +19,7 @@ from pydantic import Field
 from drivers.params import StrictParams
 from perception.gripper import GripperGeometry
 from perception.lines import LineBatch, grasps_from_lines, normal_field
-from perception.mip import mip_grasps
+from perception.mip import is_rectangular, mip_grasps
 from perception.types import GraspRect, Region
 
 FloatArray = npt.NDArray[np.float64]
@@ -128,7 +128,10 @@ def frame_candidates(
     for region in regions:
         px = fx / region.top_depth
         if "mip" in params.generators:
-            out.extend(mip_grasps(region, gripper.finger_width_m * px))
+            mip = mip_grasps(region, gripper.finger_width_m * px)
+            out.extend(mip)
+            if len(mip) == 1 and mip[0].source == "mip" and is_rectangular(region):
+                continue  # seed 000: the rectangular special case's grasp is used directly
         for source, name in enumerate(LINE_SOURCES):
             if name in params.generators:
                 parts.append((LINE_GENERATORS[name](region, params), region, source))
