@@ -1,4 +1,5 @@
-# Baxter's left arm over the same table and pick bin as the UR5 cell; the place bin sits nearer
+# Baxter's left arm over the same table and pick bin as the UR5 cell (camera 1.0 m up, clear of
+# Baxter's elbow); the place bin sits nearer
 # Baxter's left side, inside its reach. Baxter's base frame (torso) stands 0.15 m above the table top.
 cell_id: baxter-sim
 seed: 0
@@ -14,6 +15,10 @@ layout:
     center: [0.25, 0.20]
     inner_size: [0.26, 0.22]
     wall_height: 0.10
+  obstacles:
+    # Camera mount (a Kinect-sized body) just above the camera's optical centre.
+    - center: [0.45, -0.25, 1.04]
+      size: [0.28, 0.08, 0.06]
 
 world:
   driver: sim_world
@@ -32,7 +37,7 @@ camera:
   horizontal_fov_deg: 57.0          # Kinect v1 colour FOV 57 x 43 degrees
   pose:
     # Optical frame: z down onto the bin, image "down" towards the robot.
-    xyz: [0.45, -0.25, 0.80]
+    xyz: [0.45, -0.25, 1.00]
     rpy: [3.141592653589793, 0.0, -1.5707963267948966]
   noise:
     enabled: true

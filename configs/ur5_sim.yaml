@@ -15,6 +15,10 @@ layout:
     center: [0.45, 0.30]
     inner_size: [0.30, 0.25]
     wall_height: 0.10
+  obstacles:
+    # Camera mount (a Kinect-sized body) just above the camera's optical centre.
+    - center: [0.45, -0.25, 0.84]
+      size: [0.28, 0.08, 0.06]
 
 world:
   driver: sim_world

@@ -1,5 +1,5 @@
 # YuMi's right arm on the table with a smaller pick bin and place bin in its short reach; the
-# camera hangs 0.65 m above the table (a Kinect v1 reads from 0.5 m).
+# camera hangs 0.85 m above the table, clear of YuMi's raised elbow.
 cell_id: yumi-sim
 seed: 0
 
@@ -14,6 +14,10 @@ layout:
     center: [0.17, -0.42]
     inner_size: [0.18, 0.16]
     wall_height: 0.07
+  obstacles:
+    # Camera mount (a Kinect-sized body) just above the camera's optical centre.
+    - center: [0.36, -0.2, 0.89]
+      size: [0.28, 0.08, 0.06]
 
 world:
   driver: sim_world
@@ -32,7 +36,7 @@ camera:
   horizontal_fov_deg: 57.0          # Kinect v1 colour FOV 57 x 43 degrees
   pose:
     # Optical frame: z down onto the bin, image "down" towards the robot.
-    xyz: [0.36, -0.20, 0.65]
+    xyz: [0.36, -0.20, 0.85]
     rpy: [3.141592653589793, 0.0, -1.5707963267948966]
   noise:
     enabled: true
