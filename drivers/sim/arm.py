@@ -23,11 +23,11 @@ from drivers.base import (
     JointState,
     JointTrajectory,
 )
-from drivers.errors import ConfigError, DriverError
+from drivers.errors import DriverError
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
-from drivers.sim.world import SimWorld
+from drivers.sim.world import SimWorld, sim_world_of
 from drivers.transforms import T_from_xyz_rpy, quat_xyzw_from_R
 from motion.robots import RobotSpec, robot_spec
 from motion.trajectory import joint_move
@@ -67,11 +67,7 @@ class SimArm(Arm):
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimArm:
-        if not isinstance(context.world, SimWorld):
-            raise ConfigError(
-                context.config_file, "arm.driver", f"{name} needs a 'world: {{driver: sim_world}}' section"
-            )
-        return cls(name, params, context.world)
+        return cls(name, params, sim_world_of(context, "arm", name))
 
     @property
     def model(self) -> ArmModel:

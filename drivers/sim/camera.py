@@ -16,12 +16,12 @@ import numpy.typing as npt
 from pydantic import Field
 
 from drivers.base import Camera, CameraIntrinsics, RGBDFrame
-from drivers.errors import ConfigError, DriverError
+from drivers.errors import DriverError
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.noise import KinectNoiseParams, apply_kinect_noise
-from drivers.sim.world import SimWorld
+from drivers.sim.world import SimWorld, sim_world_of
 from drivers.transforms import T_from_xyz_rpy
 
 log = logging.getLogger(__name__)
@@ -89,13 +89,7 @@ class SimKinectCamera(Camera):
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimKinectCamera:
-        if not isinstance(context.world, SimWorld):
-            raise ConfigError(
-                context.config_file,
-                "camera.driver",
-                f"{name} needs a 'world: {{driver: sim_world}}' section",
-            )
-        return cls(name, params, context.world)
+        return cls(name, params, sim_world_of(context, "camera", name))
 
     @staticmethod
     def _view_matrix(T: npt.NDArray[np.float64]) -> Any:

@@ -12,11 +12,11 @@ import numpy as np
 from pydantic import Field
 
 from drivers.base import Gripper, GripResult
-from drivers.errors import ConfigError, DriverError
+from drivers.errors import DriverError
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
-from drivers.sim.world import SimWorld
+from drivers.sim.world import SimWorld, sim_world_of
 from motion.urdf import FINGER_JOINTS, FINGER_LINKS
 
 STALL_SPEED = 0.002  # [m/s] fingers slower than this have stopped
@@ -44,13 +44,7 @@ class SimGripper(Gripper):
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimGripper:
-        if not isinstance(context.world, SimWorld):
-            raise ConfigError(
-                context.config_file,
-                "gripper.driver",
-                f"{name} needs a 'world: {{driver: sim_world}}' section",
-            )
-        return cls(name, params, context.world)
+        return cls(name, params, sim_world_of(context, "gripper", name))
 
     async def _connect(self) -> None:
         if getattr(self.world, "robot_body", -1) < 0:

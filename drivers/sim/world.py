@@ -18,7 +18,7 @@ import pybullet_data
 from pydantic import Field
 
 from drivers.base import World
-from drivers.errors import DriverError
+from drivers.errors import ConfigError, DriverError
 from drivers.layout import BinParams, CellLayout
 from drivers.params import StrictParams
 from drivers.registry import DriverContext
@@ -321,3 +321,16 @@ class SimWorld(World):
         """Reset physics to the empty cell (objects gone, clock at zero)."""
         self._require_ready("rebuild")
         self._build()
+
+
+def sim_world_of(context: DriverContext, kind: str, name: str) -> SimWorld:
+    """The sim world a sim ``kind`` driver attaches to.
+
+    Raises:
+        ConfigError: The config has no ``world: {driver: sim_world}`` section.
+    """
+    if not isinstance(context.world, SimWorld):
+        raise ConfigError(
+            context.config_file, f"{kind}.driver", f"{name} needs a 'world: {{driver: sim_world}}' section"
+        )
+    return context.world

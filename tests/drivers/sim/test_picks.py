@@ -12,7 +12,7 @@ import pytest
 
 from cell.config import load_config
 from cell.hardware import CellDrivers, build_drivers
-from drivers.base import ExecutionOutcome
+from drivers.base import ExecutionOutcome, ExecutionResult, JointTrajectory
 from drivers.sim.arm import SimArm
 from drivers.sim.pick_demo import PickDemo, grid_poses
 from motion.errors import PlanCollision, Unreachable
@@ -90,17 +90,24 @@ def test_unreachable_and_colliding_targets_raise_and_the_arm_stays_still(
     asyncio.run(run())
 
 
+async def start_move_home(arm: SimArm) -> tuple[asyncio.Task[ExecutionResult], JointTrajectory]:
+    """Start a move to home and let it run for a few event-loop turns."""
+    spec = arm.spec
+    q0 = (await arm.joint_state()).position
+    traj = joint_move(q0, np.array(spec.home), spec.limits, spec.arm_joints, 1 / 120, 0.5)
+    task = asyncio.create_task(arm.execute(traj))
+    for _ in range(5):
+        await asyncio.sleep(0)
+    return task, traj
+
+
 def test_stop_mid_trajectory_brakes_and_reports_stopped() -> None:
     _drivers, demo = connected_cell("ur5")
     arm = demo.arm
     spec = arm.spec
 
     async def run() -> None:
-        q0 = (await arm.joint_state()).position
-        traj = joint_move(q0, np.array(spec.home), spec.limits, spec.arm_joints, 1 / 120, 0.5)
-        task = asyncio.create_task(arm.execute(traj))
-        for _ in range(5):
-            await asyncio.sleep(0)
+        task, traj = await start_move_home(arm)
         await arm.stop()
         result = await task
         assert result.outcome is ExecutionOutcome.STOPPED
@@ -116,14 +123,9 @@ def test_stop_mid_trajectory_brakes_and_reports_stopped() -> None:
 def test_cancelling_execute_stops_the_arm() -> None:
     _drivers, demo = connected_cell("ur5")
     arm = demo.arm
-    spec = arm.spec
 
     async def run() -> None:
-        q0 = (await arm.joint_state()).position
-        traj = joint_move(q0, np.array(spec.home), spec.limits, spec.arm_joints, 1 / 120, 0.5)
-        task = asyncio.create_task(arm.execute(traj))
-        for _ in range(5):
-            await asyncio.sleep(0)
+        task, _ = await start_move_home(arm)
         task.cancel()
         with pytest.raises(asyncio.CancelledError):
             await task
