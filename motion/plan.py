@@ -8,6 +8,7 @@ and configurations every ``collision_step_s`` are checked against the cell model
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from pydantic import Field
 from drivers.base import JointTrajectory
 from drivers.params import StrictParams
 from motion.collision import CellCollisionModel
-from motion.errors import PlanCollision
+from motion.errors import LimitViolation, PlanCollision
 from motion.ik import solve, solve_top_down, top_down
 from motion.kinematics import ArmKinematics
 from motion.trajectory import cartesian_line, joint_move
@@ -110,12 +111,45 @@ def plan_pick(
         kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach"
     )
     q_grasp = approach.positions[-1]
-    lift = cartesian_line(
+    # Two ways to go from the grasp to above the place bin; the faster is kept: stop at the safe
+    # height, or end the lift still rising at half the line speed and start the transfer from that
+    # motion (refused outright when braking from it would leave a joint limit).
+    lift_rest = cartesian_line(
         kin, q_grasp, T_grasp, T_safe, dt, params.line_speed_m_s, params.line_accel_m_s2, "lift"
     )
-    q_safe = lift.positions[-1]
+    lift_moving = cartesian_line(
+        kin,
+        q_grasp,
+        T_grasp,
+        T_safe,
+        dt,
+        params.line_speed_m_s,
+        params.line_accel_m_s2,
+        "lift",
+        end_speed=0.5 * params.line_speed_m_s,
+    )
     above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
-    q_place = solve(kin, top_down(above_place, yaw), q_safe, seeds)
+    q_place = solve(kin, top_down(above_place, yaw), lift_rest.positions[-1], seeds)
+    options = [
+        (lift_rest, joint_move(lift_rest.positions[-1], q_place, kin.limits, joints, dt, scale, "transfer"))
+    ]
+    with contextlib.suppress(LimitViolation):
+        options.append(
+            (
+                lift_moving,
+                joint_move(
+                    lift_moving.positions[-1],
+                    q_place,
+                    kin.limits,
+                    joints,
+                    dt,
+                    scale,
+                    "transfer",
+                    v_start=lift_moving.velocities[-1],
+                ),
+            )
+        )
+    lift, transfer = min(options, key=lambda o: o[0].duration + o[1].duration)
     width = float(np.clip(opening_m, spec.gripper.closed_width_m, spec.gripper.max_width_m))
     plan = PickPlan(
         steps=[
@@ -124,7 +158,7 @@ def plan_pick(
             Step("approach", approach),
             Step("close", gripper="close"),
             Step("lift", lift),
-            Step("transfer", joint_move(q_safe, q_place, kin.limits, joints, dt, scale, "transfer")),
+            Step("transfer", transfer),
             Step("release", gripper="open", width_m=spec.gripper.max_width_m),
             Step("retreat", joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
         ],

@@ -82,6 +82,33 @@ def quintic_duration(length: float, v_max: float, a_max: float) -> float:
     return max(1.875 * length / v_max, float(np.sqrt(5.7735 * length / a_max)))
 
 
+def time_law(tau: FloatArray, w: float) -> FloatArray:
+    """Quintic s(tau) on [0, 1]: s, s', s'' = 0 at 0; s = 1, s' = w, s'' = 0 at 1 (w = 0: min-jerk)."""
+    return np.asarray((10 - 4 * w) * tau**3 + (7 * w - 15) * tau**4 + (6 - 3 * w) * tau**5)
+
+
+def line_duration(length: float, v_max: float, a_max: float, end_speed: float = 0.0) -> float:
+    """Shortest duration [s] of :func:`time_law` over ``length`` [m] within the speed and acceleration.
+
+    Ending in motion lets the line finish sooner than the rest-to-rest profile; the shortest
+    duration is found on a grid of candidates (the law's peaks have no simple closed form).
+    """
+    rest = quintic_duration(length, v_max, a_max)
+    if end_speed <= 0.0 or length <= 0.0:
+        return rest
+    tau = np.linspace(0.0, 1.0, 101)
+    best = rest
+    for duration in np.linspace(rest, 0.4 * rest, 31):
+        w = end_speed * duration / length
+        s = time_law(tau, w)
+        speed = np.gradient(s, tau) * length / duration
+        accel = np.gradient(speed, tau) / duration
+        if np.any(np.diff(s) < 0) or speed.max() > v_max or np.abs(accel).max() > a_max * 1.02:
+            break
+        best = float(duration)
+    return best
+
+
 def cartesian_line(
     kin: ArmKinematics,
     q_start: FloatArray,
@@ -91,11 +118,15 @@ def cartesian_line(
     speed: float,
     accel: float,
     name: str = "line",
+    end_speed: float = 0.0,
 ) -> JointTrajectory:
     """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
 
-    Each sample's IK starts from the previous one, so the joints follow one branch. A
-    minimum-jerk time law keeps speed [m/s] and acceleration [m/s^2] within the given values.
+    ``q_start`` must reach ``T_start``: it is the line's first sample unchanged, so segments join
+    exactly. Each sample's IK starts from the previous one, so the joints follow one branch. A quintic
+    time law (zero speed and acceleration at the start, zero acceleration and ``end_speed`` [m/s]
+    at the end; the minimum-jerk profile when ``end_speed`` is 0) keeps speed [m/s] and
+    acceleration [m/s^2] near the given values, so the next segment can start moving.
 
     Raises:
         Unreachable: IK fails along the line.
@@ -103,16 +134,16 @@ def cartesian_line(
     """
     p0, p1 = T_start[:3, 3], T_end[:3, 3]
     length = float(np.linalg.norm(p1 - p0))
-    duration = max(quintic_duration(length, speed, accel), dt)
+    duration = max(line_duration(length, speed, accel, end_speed), dt)
     times = np.arange(0.0, duration + 1e-9, dt)
     if times[-1] < duration - 1e-9:
         times = np.append(times, duration)
-    tau = times / duration
-    s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    s = time_law(times / duration, end_speed * duration / length if length > 0 else 0.0)
     params = IKParams(max_iterations=100)
     q = np.asarray(q_start, dtype=float)
     positions = np.empty((len(times), kin.n))
-    for i, si in enumerate(s):
+    positions[0] = q  # the line starts where the arm is (q_start reaches T_start)
+    for i, si in enumerate(s[1:], start=1):
         T = T_start.copy()
         T[:3, 3] = p0 + si * (p1 - p0)
         q, e_pos, e_rot = solve_from(kin, T, q, params)
@@ -134,7 +165,9 @@ def cartesian_line(
             float(np.abs(velocities[:, j]).max()),
             float(limits.velocity[j]),
         )
-    velocities[0] = velocities[-1] = 0.0
+    velocities[0] = 0.0
+    if end_speed == 0.0:
+        velocities[-1] = 0.0
     return JointTrajectory(kin.spec.arm_joints, times, positions, velocities)
 
 

@@ -191,9 +191,11 @@ class SimArm(Arm):
                         self.params.tracking_error_rad,
                     )
                     return await self._result(ExecutionOutcome.PROTECTIVE_STOP, t0)
-            # Settle onto the final sample.
-            self._hold(trajectory.positions[-1])
-            self.world.step(int(0.05 / dt))
+            if not np.any(trajectory.velocities[-1]):
+                # Ends at rest: settle onto the final sample. A trajectory ending in motion hands
+                # over to the next one at once, which starts from that motion.
+                self._hold(trajectory.positions[-1])
+                self.world.step(int(0.05 / dt))
         except asyncio.CancelledError:
             await self._brake()
             raise
