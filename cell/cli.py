@@ -255,6 +255,123 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
     return 0
 
 
+def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
+    """Apply ``--gui``, ``--realtime`` and ``--objects`` to the world section of a sim config."""
+    if "world" not in config.drivers:
+        return config
+    world = config.drivers["world"]
+    update: dict[str, Any] = {}
+    if getattr(args, "gui", False):
+        update["gui"] = True
+    if getattr(args, "realtime", False):
+        update["realtime"] = True
+    if getattr(args, "objects", None):
+        update["scene"] = world.params.scene.model_copy(update={"objects": args.objects})  # type: ignore[attr-defined]
+    if not update:
+        return config
+    sections = dict(config.drivers)
+    sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
+    return dataclasses.replace(config, drivers=sections)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cell.progress import RunView
+    from cell.session import new_session, report
+
+    config = _with_overrides(load_config(args.config), args)
+    seed = config.seed if args.seed is None else args.seed
+    drivers = build_drivers(config)
+    folder, journal = new_session(config)
+    view = RunView(config.cell_id, folder)
+
+    async def run() -> None:
+        from cell.controller import Controller
+
+        async with connected(drivers):
+            controller = Controller(
+                config.cell_id,
+                drivers,
+                config.layout,
+                config.perception,
+                config.motion,
+                config.controller,
+                journal,
+            )
+            controller.image_dir = folder / "detections"
+            controller.attempt_listeners.append(view.on_attempt)
+            sim = _sim_world(drivers)
+            if sim is not None:
+                sim.rebuild()  # the empty cell, for the background
+            await controller.calibrate()
+            for scene in range(args.scenes):
+                if sim is not None:
+                    _spawn_scene(sim, drivers.camera, seed + scene, journal, scene)
+                view.scene_start(scene)
+                cleared = await controller.run_scene(scene)
+                if sim is not None:
+                    _journal_truth(sim, journal, scene)
+                view.scene_end(scene, cleared)
+
+    try:
+        asyncio.run(run())
+    finally:
+        journal.close()
+    view.final(report(folder))
+    return 0
+
+
+def _sim_world(drivers: Any) -> Any:
+    from drivers.sim import SimWorld
+
+    return drivers.world if isinstance(drivers.world, SimWorld) else None
+
+
+def _spawn_scene(world: Any, camera: Any, seed: int, journal: Any, scene: int) -> None:
+    """Sim only: fill the pick bin for this scene (the controller is not told what is in it)."""
+    from drivers.sim import generate_scene
+
+    record = generate_scene(world, seed)
+    if hasattr(camera, "reseed"):
+        camera.reseed(seed)
+    journal.write(
+        "scene_spawned", scene=scene, seed=seed, scene_kind=record.kind, objects=len(record.objects)
+    )
+
+
+def _journal_truth(world: Any, journal: Any, scene: int) -> None:
+    """Sim only, after the scene: where the objects really are, for the declutter rate."""
+    truth = world.ground_truth()
+    objects = truth.objects()
+    journal.write(
+        "scene_truth",
+        scene=scene,
+        objects_present=len(objects),
+        objects_removed=sum(1 for o in objects if o.location != "pick_bin"),
+        placed=truth.count("place_bin"),
+        dropped=truth.count("dropped"),
+    )
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from cell.progress import print_metrics
+    from cell.session import report
+
+    metrics = report(Path(args.session))
+    if args.json:
+        print(json.dumps(metrics.as_json()))
+    else:
+        print_metrics(Path(args.session).name, metrics)
+    return 0
+
+
+def cmd_diagram(args: argparse.Namespace) -> int:
+    from cell.machine import export_diagram
+
+    export_diagram(str(args.out))
+    print(f"{args.out}: state machine as Graphviz dot (render: dot -Tpng {args.out} -o cell.png)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cell", description="pickcell: pick-and-place cell controller")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="-v for INFO, -vv for DEBUG logs")
@@ -311,6 +428,24 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     demo.set_defaults(func=cmd_motion_demo)
 
+    run = sub.add_parser("run", help="clear the bin: calibrate, then pick until empty or three failures")
+    run.add_argument("config", type=Path)
+    run.add_argument("--scenes", type=int, default=1, help="sim: scenes to generate and clear")
+    run.add_argument("--seed", type=int, default=None, help="sim: seed of the first scene (config default)")
+    run.add_argument("--objects", type=int, default=None, help="sim: objects per scene (config default)")
+    run.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
+    run.add_argument("--realtime", action="store_true", help="pace the sim to the wall clock")
+    run.set_defaults(func=cmd_run)
+
+    rep = sub.add_parser("report", help="recompute a session's metrics from its journal")
+    rep.add_argument("session", type=Path)
+    rep.add_argument("--json", action="store_true")
+    rep.set_defaults(func=cmd_report)
+
+    diagram = sub.add_parser("diagram", help="write the controller's state machine (Graphviz dot)")
+    diagram.add_argument("--out", type=Path, default=Path("docs/state_machine.dot"))
+    diagram.set_defaults(func=cmd_diagram)
+
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")
     detect.add_argument("config", type=Path)
     detect.add_argument("--seed", type=int, default=0)
@@ -328,8 +463,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except CellError as exc:
+        from cell.controller import CellFault
+
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_USER_ERROR
+        return 1 if isinstance(exc, CellFault) else EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

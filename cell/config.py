@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, Field
 
+from cell.controller_params import ControllerParams
 from drivers.errors import ConfigError
 from drivers.layout import CellLayout
 from drivers.params import StrictParams, validate_params
@@ -37,6 +38,7 @@ class CellConfigFile(StrictParams):
     gripper: dict[str, Any] | None = None
     layout: CellLayout = CellLayout()
     motion: PlanParams = PlanParams()
+    controller: ControllerParams = ControllerParams()
     perception: PerceptionParams = PerceptionParams()
 
 
@@ -66,6 +68,7 @@ class CellConfig:
     perception: PerceptionParams
     layout: CellLayout
     motion: PlanParams
+    controller: ControllerParams
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
@@ -74,6 +77,7 @@ class CellConfig:
             out[kind] = {"driver": section.driver, **section.params.model_dump(mode="json")}
         out["layout"] = self.layout.model_dump(mode="json")
         out["motion"] = self.motion.model_dump(mode="json")
+        out["controller"] = self.controller.model_dump(mode="json")
         out["perception"] = self.perception.model_dump(mode="json")
         return out
 
@@ -116,4 +120,6 @@ def load_config(path: Path | str) -> CellConfig:
             continue
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
-    return CellConfig(path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion)
+    return CellConfig(
+        path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller
+    )

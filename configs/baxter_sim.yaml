@@ -59,5 +59,6 @@ gripper:
 perception:
   gripper:
     max_opening_m: 0.0617           # must match the robot's gripper (docs/robots.md)
+    min_opening_m: 0.02             # fingers in slots 20 mm apart
     finger_width_m: 0.02
     finger_thickness_m: 0.01

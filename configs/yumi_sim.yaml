@@ -58,6 +58,7 @@ gripper:
 perception:
   gripper:
     max_opening_m: 0.07             # must match the robot's gripper (docs/robots.md)
+    min_opening_m: 0.02             # custom fingers mounted 20 mm apart
     finger_width_m: 0.016
     finger_thickness_m: 0.008
 

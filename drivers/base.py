@@ -188,6 +188,7 @@ class ArmModel:
         tool_frame: Name of the TCP frame in the URDF.
         limits: Joint limits in ``joint_names`` order.
         T_world_base: (4, 4) pose of the robot base in the cell.
+        robot: Name of the robot spec the motion layer plans with (ur5, baxter, yumi).
     """
 
     urdf_path: str
@@ -195,6 +196,7 @@ class ArmModel:
     tool_frame: str
     limits: JointLimits
     T_world_base: FloatArray = field(default_factory=lambda: np.eye(4))
+    robot: str = ""
 
 
 class Driver(ABC):
@@ -322,3 +324,16 @@ class World(Driver):
     """A shared environment other drivers of a backend attach to (the simulator)."""
 
     kind: ClassVar[str] = "world"
+
+    @property
+    @abstractmethod
+    def now(self) -> float:
+        """The world's clock [s]; the controller reads time from it in simulation."""
+
+    @abstractmethod
+    def charge(self, seconds: float) -> None:
+        """Let ``seconds`` [s] of world time pass with every device holding still.
+
+        In fast simulation physics stands still while the controller computes; charging the
+        measured compute time keeps waits, cycle times and picks per hour honest.
+        """

@@ -35,6 +35,9 @@ class CandidateParams(StrictParams):
     skeleton_radius_px: float = Field(6.0, gt=0.0, description="r of the local skeleton orientation [px]")
     com_step_deg: float = Field(15.0, gt=0.0, le=90.0, description="theta_rot_step [deg]")
     friction_cone_deg: float = Field(15.0, ge=0.0, le=45.0, description="arctan(mu), mu = 0.3 -> 15 deg")
+    rectangle_shortcut: bool = Field(
+        True, description="seed 000: a rectangular region gets only its MIP grasp (faster, fewer options)"
+    )
 
 
 Lines = tuple[FloatArray, FloatArray]  # centres (N, 2) [px], unit closing directions (N, 2)
@@ -130,7 +133,7 @@ def frame_candidates(
         if "mip" in params.generators:
             mip = mip_grasps(region, gripper.finger_width_m * px)
             out.extend(mip)
-            if len(mip) == 1 and mip[0].source == "mip" and is_rectangular(region):
+            if params.rectangle_shortcut and len(mip) == 1 and is_rectangular(region):
                 continue  # seed 000: the rectangular special case's grasp is used directly
         for source, name in enumerate(LINE_SOURCES):
             if name in params.generators:

@@ -101,3 +101,22 @@ def grasp_poses(
         )
         for i, r in enumerate(rects)
     ]
+
+
+def box_footprint_mask(
+    corners_world: FloatArray, T_world_camera: FloatArray, K: CameraIntrinsics
+) -> npt.NDArray[np.bool_]:
+    """(H, W) mask of the image area covered by world points (N, 3) (their projected hull).
+
+    Used to limit detection to the pick bin: the bin's inner corners at its floor and rim.
+    """
+    import cv2  # local: geometry is otherwise numpy-only
+
+    T_camera_world = np.linalg.inv(T_world_camera)
+    pts = corners_world @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
+    uv = project(pts[pts[:, 2] > 0], K)
+    mask = np.zeros((K.height, K.width), np.uint8)
+    if len(uv) >= 3:
+        hull = cv2.convexHull(np.round(uv).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+    return mask.astype(bool)

@@ -8,7 +8,8 @@ from drivers.params import StrictParams
 
 
 class GripperGeometry(StrictParams):
-    max_opening_m: float = Field(0.085, gt=0.0, le=0.5, description="stroke [m]")
+    max_opening_m: float = Field(0.085, gt=0.0, le=0.5, description="widest opening [m]")
+    min_opening_m: float = Field(0.0, ge=0.0, description="opening with the fingers closed [m]")
     finger_width_m: float = Field(0.022, gt=0.0, description="across the closing direction [m]")
     finger_thickness_m: float = Field(0.010, gt=0.0, description="along the closing direction [m]")
     finger_depth_m: float = Field(0.035, gt=0.0, description="deepest the fingertips reach below a top [m]")

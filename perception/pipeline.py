@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 from pydantic import Field
 
 from drivers.base import RGBDFrame
@@ -64,6 +65,7 @@ class GraspDetector:
         self.params = params
         self.background = background
         self.scorer = scorer or make_scorer(params)
+        self.roi: npt.NDArray[np.bool_] | None = None  # (H, W): only here can objects be (the pick bin)
 
     def detect(self, frame: RGBDFrame, avoid: Sequence[GraspPose] = ()) -> Detection:
         """Ranked validated grasps of ``frame``; ``avoid`` holds grasps that failed before."""
@@ -83,6 +85,8 @@ class GraspDetector:
         mask = split_at_depth_steps(
             self.background.foreground(frame), depth, self.params.background.split_step_m
         )
+        if self.roi is not None:
+            mask &= self.roi
         fraction = float(mask.mean())
         if fraction > MAX_FOREGROUND_FRACTION:
             return Detection(

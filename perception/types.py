@@ -17,6 +17,7 @@ class Reject(enum.Enum):
     NAN_DEPTH = "nan_depth"  # under 50 % valid depth under a finger
     COLLISION = "collision"  # the surface under a finger is not 0.01 m below the grasp height
     TOO_WIDE = "too_wide"  # the opening exceeds the gripper's stroke
+    TOO_NARROW = "too_narrow"  # the object is narrower than the closed fingers
     OUT_OF_IMAGE = "out_of_image"  # a finger footprint leaves the image
     NO_DEPTH_AT_OBJECT = "no_depth_at_object"  # no valid depth on the object near the centre
     AVOIDED = "avoided"  # too close to a grasp that already failed

@@ -3,7 +3,8 @@
 For every candidate, both finger footprints are sampled in the depth and height images:
 - at least ``min_valid_fraction`` (50 %) valid depth under each finger, else NAN_DEPTH;
 - the highest surface under each finger at least ``clearance_m`` (0.01 m) below the object's top,
-  else COLLISION (depth-aware, so stacked objects are handled, as the thesis recommended);
+  measured in absolute depth, else COLLISION (depth-aware, so stacked objects and bin walls are
+  handled, as the thesis recommended);
 - the opening in metres within the gripper's stroke, else TOO_WIDE.
 The approach depth follows from the object's height and the clearance found under the fingers.
 """
@@ -21,7 +22,8 @@ from perception.types import GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
 MIN_APPROACH_M = 0.005
-FLOOR_MARGIN_M = 0.005  # fingertips stop this far above the surface under them
+FLOOR_MARGIN_M = 0.005  # fingertips stop this far above the surface under them [m]
+MIN_SQUEEZE_M = 0.004  # the fingers must close at least this much on the object [m]
 
 
 @dataclass(frozen=True)
@@ -59,12 +61,13 @@ def validate(
         centres, dirs, half, gripper.finger_thickness_m * px_per_m, gripper.finger_width_m * px_per_m
     )
     d, inside = sample_pixels(depth, samples, np.nan)
-    hgt, _ = sample_pixels(height, samples, np.nan)
     valid_fraction = np.isfinite(d).mean(axis=2)  # (N, 2)
+    # Depth-aware clearance in absolute depth: how far below the object's top the highest surface
+    # under either finger lies. Neighbours, stacked objects and bin walls all count (the walls
+    # are background, so a height-above-background test would miss them).
     with np.errstate(invalid="ignore"):
-        finger_height = np.where(np.isfinite(hgt), hgt, -np.inf).max(axis=2).max(axis=1)  # (N,)
-    finger_height = np.maximum(finger_height, 0.0)
-    clearance = obj_height - finger_height
+        finger_surface = np.where(np.isfinite(d), d, np.inf).min(axis=2).min(axis=1)  # (N,) [m]
+    clearance = np.minimum(finger_surface - top_depth, obj_height)
     # TCP depth below the object's top; the fingertips go tcp_to_tip further down.
     approach = np.clip(
         np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M) - gripper.tcp_to_tip_m,
@@ -80,6 +83,8 @@ def validate(
             rejected.append(Rejected(rect, Reject.NAN_DEPTH, f"valid {100 * valid_fraction[i].min():.0f}%"))
         elif opening_m[i] > gripper.max_opening_m:
             rejected.append(Rejected(rect, Reject.TOO_WIDE, f"{1000 * opening_m[i]:.0f} mm"))
+        elif opening_m[i] - 2 * gripper.contact_margin_m < gripper.min_opening_m + MIN_SQUEEZE_M:
+            rejected.append(Rejected(rect, Reject.TOO_NARROW, f"{1000 * opening_m[i]:.0f} mm"))
         elif clearance[i] < gripper.clearance_m:
             rejected.append(Rejected(rect, Reject.COLLISION, f"clearance {1000 * clearance[i]:.0f} mm"))
         else:

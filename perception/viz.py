@@ -20,6 +20,7 @@ SHORT = {
     "nan_depth": "NaN",
     "collision": "COL",
     "too_wide": "WIDE",
+    "too_narrow": "NARROW",
     "out_of_image": "OUT",
     "no_depth_at_object": "NOD",
     "avoided": "AVD",

@@ -78,6 +78,7 @@ class SimArm(Arm):
                 TCP_FRAME,
                 self.spec.limits,
                 self.T_world_base,
+                self.spec.name,
             )
         return self._model
 

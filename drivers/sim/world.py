@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
@@ -52,6 +53,7 @@ class SimWorldParams(StrictParams):
     time_step: float = Field(1.0 / 240.0, gt=0.0, le=0.02, description="physics step [s]")
     solver_iterations: int = Field(50, ge=1, le=1000)
     gui: bool = False
+    realtime: bool = Field(False, description="pace physics to the wall clock (for watching in the GUI)")
     scene: SceneParams = SceneParams()
 
 
@@ -136,6 +138,7 @@ class SimWorld(World):
             physicsClientId=c,
         )
         self.steps = 0
+        self._wall_start: float | None = None
         self.scene_objects = []
         sx, sy, sz = self.layout.table_size
         tx, ty = self.layout.table_center
@@ -216,7 +219,17 @@ class SimWorld(World):
         self._require_ready("step")
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
-        self.steps += n
+            self.steps += 1
+            if self.params.realtime:
+                if self._wall_start is None:
+                    self._wall_start = time.perf_counter() - self.now
+                ahead = self.now - (time.perf_counter() - self._wall_start)
+                if ahead > 0:
+                    time.sleep(ahead)
+
+    def charge(self, seconds: float) -> None:
+        """Let ``seconds`` [s] pass in the sim with every motor holding its target."""
+        self.advance(seconds)
 
     def advance(self, seconds: float) -> None:
         """Advance physics by ``seconds`` [s], rounded up to whole steps."""
