@@ -276,80 +276,48 @@ def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from cell.progress import RunView
-    from cell.session import new_session, report
+    from cell.scenario import run_session
 
     config = _with_overrides(load_config(args.config), args)
     seed = config.seed if args.seed is None else args.seed
-    drivers = build_drivers(config)
-    folder, journal = new_session(config)
-    view = RunView(config.cell_id, folder)
-
-    async def run() -> None:
-        from cell.controller import Controller
-
-        async with connected(drivers):
-            controller = Controller(
-                config.cell_id,
-                drivers,
-                config.layout,
-                config.perception,
-                config.motion,
-                config.controller,
-                journal,
-            )
-            controller.image_dir = folder / "detections"
-            controller.attempt_listeners.append(view.on_attempt)
-            sim = _sim_world(drivers)
-            if sim is not None:
-                sim.rebuild()  # the empty cell, for the background
-            await controller.calibrate()
-            for scene in range(args.scenes):
-                if sim is not None:
-                    _spawn_scene(sim, drivers.camera, seed + scene, journal, scene)
-                view.scene_start(scene)
-                cleared = await controller.run_scene(scene)
-                if sim is not None:
-                    _journal_truth(sim, journal, scene)
-                view.scene_end(scene, cleared)
-
-    try:
-        asyncio.run(run())
-    finally:
-        journal.close()
-    view.final(report(folder))
+    run_session(config, args.scenes, seed, RunView)
     return 0
 
 
-def _sim_world(drivers: Any) -> Any:
-    from drivers.sim import SimWorld
+def cmd_bench_cycle(args: argparse.Namespace) -> int:
+    import tempfile
 
-    return drivers.world if isinstance(drivers.world, SimWorld) else None
+    from cell.scenario import run_session
 
-
-def _spawn_scene(world: Any, camera: Any, seed: int, journal: Any, scene: int) -> None:
-    """Sim only: fill the pick bin for this scene (the controller is not told what is in it)."""
-    from drivers.sim import generate_scene
-
-    record = generate_scene(world, seed)
-    if hasattr(camera, "reseed"):
-        camera.reseed(seed)
-    journal.write(
-        "scene_spawned", scene=scene, seed=seed, scene_kind=record.kind, objects=len(record.objects)
-    )
-
-
-def _journal_truth(world: Any, journal: Any, scene: int) -> None:
-    """Sim only, after the scene: where the objects really are, for the declutter rate."""
-    truth = world.ground_truth()
-    objects = truth.objects()
-    journal.write(
-        "scene_truth",
-        scene=scene,
-        objects_present=len(objects),
-        objects_removed=sum(1 for o in objects if o.location != "pick_bin"),
-        placed=truth.count("place_bin"),
-        dropped=truth.count("dropped"),
-    )
+    rows: dict[str, Any] = {}
+    for path in args.configs:
+        base = load_config(path)
+        rows[base.cell_id] = {}
+        for concurrency in (True, False):
+            config = dataclasses.replace(
+                base, controller=base.controller.model_copy(update={"concurrency": concurrency})
+            )
+            with tempfile.TemporaryDirectory() as root:
+                m = run_session(
+                    config,
+                    args.scenes,
+                    base.seed if args.seed is None else args.seed,
+                    None,
+                    Path(root),
+                    objects=args.objects,
+                )
+            rows[base.cell_id]["concurrent" if concurrency else "sequential"] = {
+                "attempts": m.attempts,
+                "success_rate": m.success_rate,
+                "picks_per_hour_clock": m.picks_per_hour_clock,
+                "cycle_s_mean": m.cycle_s_mean,
+                "arm_wait_s_mean": m.arm_wait_s_mean,
+                "arm_wait_s_total": m.arm_wait_s_total,
+                "perception_ms_mean": m.perception_ms_mean,
+            }
+    result = {"benchmark": "cycle", "scenes": args.scenes, "objects": args.objects, "cells": rows}
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -436,6 +404,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     run.add_argument("--realtime", action="store_true", help="pace the sim to the wall clock")
     run.set_defaults(func=cmd_run)
+
+    cycle = bench.add_parser("cycle", help="picks per hour, cycle time, arm wait: concurrent vs sequential")
+    cycle.add_argument(
+        "configs",
+        type=Path,
+        nargs="*",
+        default=[Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")],
+    )
+    cycle.add_argument("--scenes", type=int, default=2)
+    cycle.add_argument("--objects", type=int, default=4)
+    cycle.add_argument("--seed", type=int, default=None)
+    cycle.add_argument("--json", action="store_true", help="one JSON line")
+    cycle.set_defaults(func=cmd_bench_cycle)
 
     rep = sub.add_parser("report", help="recompute a session's metrics from its journal")
     rep.add_argument("session", type=Path)

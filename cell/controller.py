@@ -26,14 +26,14 @@ from cell.hardware import CellDrivers
 from cell.journal import Journal
 from cell.machine import CellModel, build_machine
 from cell.records import AttemptRecord, FailureKind
-from drivers.base import RGBDFrame, World
+from drivers.base import JointTrajectory, RGBDFrame, World
 from drivers.errors import CellError, DriverError
 from drivers.layout import CellLayout
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.errors import MotionError
 from motion.execute import run_step
 from motion.kinematics import ArmKinematics
-from motion.plan import PickPlan, PlanParams, plan_pick
+from motion.plan import PickPlan, PlanParams, Step, plan_pick
 from motion.robots import robot_spec
 from motion.trajectory import joint_move
 from perception.background import BackgroundModel, make_background
@@ -52,6 +52,7 @@ PHASE_OF_STEP = {
     "close": "grasp",
     "lift": "lift",
     "transfer": "transfer",
+    "transfer_out": "transfer",
     "release": "place",
     "retreat": "retreat",
 }
@@ -198,10 +199,16 @@ class Controller:
         detector = self.detector
         if detector is None:
             raise CellError(f"{self.cell_id}: not calibrated")
-        t0 = time.perf_counter()
-        loop = asyncio.get_running_loop()
-        detection = await loop.run_in_executor(None, detector.detect, frame, list(avoid))
-        return _Perceived(frame, detection, 1000 * (time.perf_counter() - t0))
+
+        def work() -> tuple[Detection, float]:
+            # CPU time of the worker thread: in fast sim the physics steps compete for the GIL,
+            # which would inflate wall time; on hardware perception has a core to itself.
+            t0 = time.thread_time()
+            detection = detector.detect(frame, list(avoid))
+            return detection, time.thread_time() - t0
+
+        detection, seconds = await asyncio.get_running_loop().run_in_executor(None, work)
+        return _Perceived(frame, detection, 1000 * seconds)
 
     # --- one scene ---------------------------------------------------------------------------------
 
@@ -245,8 +252,12 @@ class Controller:
         while index < self.params.max_attempts_per_scene:
             await self.model.detect()  # type: ignore[attr-defined]
             if self._bin_empty(perceived.detection):
-                cleared = True
-                break
+                # Confirm on a fresh frame: a small object's blob can dip under the size floor in
+                # one noisy frame, and "cleared" must not be said of a bin that is not.
+                perceived, wait_s = await self._next_frame(avoid)
+                if self._bin_empty(perceived.detection):
+                    cleared = True
+                    break
             index += 1
             record = AttemptRecord(
                 index,
@@ -362,20 +373,28 @@ class Controller:
         avoid: list[GraspPose],
     ) -> tuple[_Perceived, float]:
         next_job: asyncio.Future[_Perceived] | None = None
+        t_job = 0.0
         held_after_close = held_after_lift = held_before_release = False
         t_motion = 0.0
-        for step in plan.steps:
+        steps = self._split_transfer(plan.steps) if self.params.concurrency else list(plan.steps)
+        for step in steps:
             phase = PHASE_OF_STEP[step.name]
             if not self.state.endswith(phase):
                 await getattr(self.model, f"enter_{phase}")()
             if step.name == "release":
                 held_before_release = await self._holding()
-                if self.params.concurrency:  # the arm is over the place bin, out of the camera's view
-                    frame = await self._capture()
-                    next_job = asyncio.ensure_future(self._perceive(frame, avoid))
+            if self.params.concurrency and next_job is None and step.name in ("transfer_out", "release"):
+                # The object has left the camera's view: capture now, perceive while the arm goes on.
+                frame = await self._capture()
+                t_job = self.now()
+                next_job = asyncio.ensure_future(self._perceive_timed(frame, avoid, record))
+            if step.name in ("transfer", "transfer_out"):
+                record.windows.setdefault("transfer_wall", [time.time(), 0.0])
             force = self.params.grip_force_n
             timing, grip, outcome = await run_step(step, self.arm, self.gripper, force, self.now)
-            record.phases[step.name] = round(timing.duration_s, 4)
+            if step.name in ("transfer", "transfer_out"):
+                record.windows["transfer_wall"][1] = time.time()
+            record.phases[step.name] = round(record.phases.get(step.name, 0.0) + timing.duration_s, 4)
             if step.trajectory is not None:
                 t_motion += timing.duration_s
             if grip is not None:
@@ -401,11 +420,12 @@ class Controller:
             return await self._next_frame(avoid)
         await self.model.verify()  # type: ignore[attr-defined]
         if next_job is not None:
-            t_wait = time.perf_counter()
             following = await next_job
-            waited = time.perf_counter() - t_wait
-            self.charge(waited)
-            wait = waited
+            # Perception began at the capture (t_job, world clock) and needed its measured compute
+            # time; the arm waits only for what is left of it when the arm is back. (Wall time of
+            # the overlap would mislead: fast sim runs the arm's seconds in milliseconds.)
+            wait = max(0.0, t_job + following.perception_ms / 1000 - self.now())
+            self.charge(wait)
         else:
             following, wait = await self._next_frame(avoid)
         removed = self._region_gone(grasp, following)
@@ -422,6 +442,47 @@ class Controller:
         if not record.success:
             avoid.append(grasp)
         return following, wait
+
+    def _split_transfer(self, steps: list[Step]) -> list[Step]:
+        """Cut the transfer where the TCP leaves the pick bin's view, so capture can start there."""
+        out: list[Step] = []
+        b = self.layout.pick_bin
+        half = np.asarray(b.inner_size) / 2 + self.params.view_margin_m
+        for step in steps:
+            traj = step.trajectory
+            if step.name != "transfer" or traj is None or len(traj.times) < 4:
+                out.append(step)
+                continue
+            cut = next(
+                (
+                    i
+                    for i in range(1, len(traj.times) - 1)
+                    if np.any(np.abs(self.kin.fk(traj.positions[i])[:2, 3] - np.asarray(b.center)) > half)
+                ),
+                None,
+            )
+            if cut is None:
+                out.append(step)
+                continue
+            first = JointTrajectory(
+                traj.joint_names, traj.times[: cut + 1], traj.positions[: cut + 1], traj.velocities[: cut + 1]
+            )
+            rest = JointTrajectory(
+                traj.joint_names,
+                traj.times[cut:] - traj.times[cut],
+                traj.positions[cut:],
+                traj.velocities[cut:],
+            )
+            out += [Step("transfer", first), Step("transfer_out", rest)]
+        return out
+
+    async def _perceive_timed(
+        self, frame: RGBDFrame, avoid: list[GraspPose], record: AttemptRecord
+    ) -> _Perceived:
+        start = time.time()
+        perceived = await self._perceive(frame, avoid)
+        record.windows["next_perception_wall"] = [start, time.time()]
+        return perceived
 
     async def _holding(self) -> bool:
         width = await self.gripper.width()

@@ -108,9 +108,11 @@ def export_diagram(path: str) -> str:
             if source == "*":
                 source = "any"
                 lines.append('  "any" [shape=plaintext];')
-            if source == "running":
-                source = "running_capturing"
-            lines.append(f'  "{source}" -> "{t["dest"]}" [label="{t["trigger"]}"];')
+            tail = ""
+            if source == "running":  # any running state: drawn from the group's border when leaving it
+                leaving = not t["dest"].startswith("running")
+                source, tail = "running_capturing", ', ltail="cluster_running"' if leaving else ""
+            lines.append(f'  "{source}" -> "{t["dest"]}" [label="{t["trigger"]}"{tail}];')
     lines.append("}")
     text = "\n".join(dict.fromkeys(lines)) + "\n"
     with open(path, "w", encoding="utf-8") as f:

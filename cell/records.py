@@ -53,6 +53,7 @@ class AttemptRecord:
     phases: dict[str, float] = field(default_factory=dict)
     grip_width_m: float | None = None
     rejected: dict[str, int] = field(default_factory=dict)
+    windows: dict[str, list[float]] = field(default_factory=dict)  # wall-clock [start, end] of overlaps
     t_start: float = 0.0
 
     def as_json(self) -> dict[str, Any]:

@@ -65,3 +65,6 @@ perception:
 motion:
   safe_height_m: 0.20               # YuMi's short arm: transfer lower, away from the wrist singularity
   place_height_m: 0.12
+
+controller:
+  view_margin_m: 0.30               # YuMi's links stay over the bin longer: capture later

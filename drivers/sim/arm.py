@@ -37,6 +37,8 @@ log = logging.getLogger(__name__)
 
 Vec3 = tuple[float, float, float]
 YIELD_EVERY_STEPS = 24  # hand the event loop a turn every 0.1 s of sim time
+START_TOLERANCE_RAD = 0.02  # a trajectory from rest must start this close to the arm [rad]
+LAG_S = 0.1  # position-control lag behind a moving target [s]
 
 
 class SimArmParams(StrictParams):
@@ -165,8 +167,14 @@ class SimArm(Arm):
             )
         q_now, _ = self._read()
         start_error = float(np.abs(q_now - trajectory.positions[0]).max())
-        if start_error > 0.02:
-            raise DriverError(self.name, f"trajectory starts {start_error:.3f} rad away from the arm")
+        # A trajectory that continues a motion starts where the previous one's target was; the
+        # arm trails a moving target by its tracking lag (~0.1 s of motion here), so allow that.
+        tolerance = START_TOLERANCE_RAD + LAG_S * float(np.abs(trajectory.velocities[0]).max())
+        if start_error > tolerance:
+            raise DriverError(
+                self.name,
+                f"trajectory starts {start_error:.3f} rad away from the arm (tolerance {tolerance:.3f} rad)",
+            )
         self._stop_requested = False
         t0 = self.world.now
         dt = self.world.params.time_step

@@ -138,6 +138,7 @@ class SimWorld(World):
             physicsClientId=c,
         )
         self.steps = 0
+        self._charged = 0.0
         self._wall_start: float | None = None
         self.scene_objects = []
         sx, sy, sz = self.layout.table_size
@@ -212,7 +213,7 @@ class SimWorld(World):
     @property
     def now(self) -> float:
         """Sim time since the last rebuild [s]."""
-        return self.steps * self.params.time_step
+        return self.steps * self.params.time_step + self._charged
 
     def step(self, n: int = 1) -> None:
         """Advance physics by ``n`` fixed steps."""
@@ -228,8 +229,13 @@ class SimWorld(World):
                     time.sleep(ahead)
 
     def charge(self, seconds: float) -> None:
-        """Let ``seconds`` [s] pass in the sim with every motor holding its target."""
-        self.advance(seconds)
+        """Let ``seconds`` [s] of compute pass on the sim clock while everything stands still.
+
+        The clock moves but physics is not stepped: the arm holds its pose and objects rest, so
+        stepping would change nothing but floating-point history, and skipping it keeps a run
+        reproducible from its seed although the charged times are measured.
+        """
+        self._charged += max(0.0, seconds)
 
     def advance(self, seconds: float) -> None:
         """Advance physics by ``seconds`` [s], rounded up to whole steps."""
