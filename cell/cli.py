@@ -340,6 +340,12 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot_configs(parser: argparse.ArgumentParser) -> None:
+    """CONFIGS..., defaulting to the three robots' sim cells."""
+    default = [Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")]
+    parser.add_argument("configs", type=Path, nargs="*", default=default)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cell", description="pickcell: pick-and-place cell controller")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="-v for INFO, -vv for DEBUG logs")
@@ -375,12 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_perc.set_defaults(func=cmd_bench_perception)
 
     bench_motion = bench.add_parser("motion", help="IK and trajectory times, pick-cycle duration per robot")
-    bench_motion.add_argument(
-        "configs",
-        type=Path,
-        nargs="*",
-        default=[Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")],
-    )
+    _robot_configs(bench_motion)
     bench_motion.add_argument("--repeats", type=int, default=20)
     bench_motion.add_argument("--json", action="store_true", help="one JSON line")
     bench_motion.set_defaults(func=cmd_bench_motion)
@@ -406,12 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     cycle = bench.add_parser("cycle", help="picks per hour, cycle time, arm wait: concurrent vs sequential")
-    cycle.add_argument(
-        "configs",
-        type=Path,
-        nargs="*",
-        default=[Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")],
-    )
+    _robot_configs(cycle)
     cycle.add_argument("--scenes", type=int, default=2)
     cycle.add_argument("--objects", type=int, default=4)
     cycle.add_argument("--seed", type=int, default=None)
