@@ -280,7 +280,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     config = _with_overrides(load_config(args.config), args)
     seed = config.seed if args.seed is None else args.seed
-    run_session(config, args.scenes, seed, RunView)
+    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start)
     return 0
 
 
@@ -338,6 +338,20 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     export_diagram(str(args.out))
     print(f"{args.out}: state machine as Graphviz dot (render: dot -Tpng {args.out} -o cell.png)")
     return 0
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from cell.monitor import monitor
+
+    return monitor(args.connect, args.cell, args.json, args.duration)
+
+
+def cmd_cmd(args: argparse.Namespace) -> int:
+    from cell.monitor import print_command_reply, send_command
+
+    return print_command_reply(
+        send_command(args.connect, args.cell, args.name, args.timeout), args.cell, args.name
+    )
 
 
 def _robot_configs(parser: argparse.ArgumentParser) -> None:
@@ -404,6 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--objects", type=int, default=None, help="sim: objects per scene (config default)")
     run.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     run.add_argument("--realtime", action="store_true", help="pace the sim to the wall clock")
+    run.add_argument("--wait-start", action="store_true", help="wait for a start command over Zenoh")
     run.set_defaults(func=cmd_run)
 
     cycle = bench.add_parser("cycle", help="picks per hour, cycle time, arm wait: concurrent vs sequential")
@@ -413,6 +428,20 @@ def build_parser() -> argparse.ArgumentParser:
     cycle.add_argument("--seed", type=int, default=None)
     cycle.add_argument("--json", action="store_true", help="one JSON line")
     cycle.set_defaults(func=cmd_bench_cycle)
+
+    mon = sub.add_parser("monitor", help="live view of every cell found over Zenoh")
+    mon.add_argument("--connect", action="append", default=None, help="endpoint, e.g. tcp/127.0.0.1:7447")
+    mon.add_argument("--cell", default=None, help="only this cell id")
+    mon.add_argument("--json", action="store_true", help="one JSON line per message")
+    mon.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    mon.set_defaults(func=cmd_monitor)
+
+    cmd = sub.add_parser("cmd", help="send a command to a cell; exits non-zero when refused")
+    cmd.add_argument("name", choices=["start", "pause", "resume", "stop", "estop"])
+    cmd.add_argument("--cell", required=True)
+    cmd.add_argument("--connect", action="append", default=None)
+    cmd.add_argument("--timeout", type=float, default=5.0)
+    cmd.set_defaults(func=cmd_cmd)
 
     rep = sub.add_parser("report", help="recompute a session's metrics from its journal")
     rep.add_argument("session", type=Path)
@@ -435,6 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if getattr(args, "connect", "unset") is None:
+        args.connect = ["tcp/127.0.0.1:7447"]
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     try:

@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, Field
 
+from cell.bus import BusParams
 from cell.controller_params import ControllerParams
 from drivers.errors import ConfigError
 from drivers.layout import CellLayout
@@ -39,6 +40,7 @@ class CellConfigFile(StrictParams):
     layout: CellLayout = CellLayout()
     motion: PlanParams = PlanParams()
     controller: ControllerParams = ControllerParams()
+    bus: BusParams = BusParams()
     perception: PerceptionParams = PerceptionParams()
 
 
@@ -69,6 +71,7 @@ class CellConfig:
     layout: CellLayout
     motion: PlanParams
     controller: ControllerParams
+    bus: BusParams
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
@@ -78,6 +81,7 @@ class CellConfig:
         out["layout"] = self.layout.model_dump(mode="json")
         out["motion"] = self.motion.model_dump(mode="json")
         out["controller"] = self.controller.model_dump(mode="json")
+        out["bus"] = self.bus.model_dump(mode="json")
         out["perception"] = self.perception.model_dump(mode="json")
         return out
 
@@ -121,5 +125,5 @@ def load_config(path: Path | str) -> CellConfig:
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
     return CellConfig(
-        path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller
+        path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller, top.bus
     )

@@ -103,6 +103,8 @@ class Controller:
         self._stop_requested = False
         self._task: asyncio.Task[Any] | None = None
         self.image_dir: Path | None = None  # annotated detection image of every attempt goes here
+        self.start_gate: asyncio.Event | None = None  # set: scenes wait for a start command
+        self.detection_listeners: list[Callable[[int, Detection], None]] = []
 
     # --- time ----------------------------------------------------------------------------
 
@@ -128,12 +130,21 @@ class Controller:
         if name == "estop":
             await self._estop()
             return True, "emergency stop: arm stopped"
-        allowed = {"pause": ("running",), "resume": ("paused",), "stop": ("ready", "running", "paused")}
+        allowed = {
+            "start": ("ready", "done", "failed"),
+            "pause": ("running",),
+            "resume": ("paused",),
+            "stop": ("ready", "running", "paused"),
+        }
         if name not in allowed:
             return False, f"unknown command {name!r}"
         if not self.state.startswith(allowed[name]):
             return False, f"{name} is not valid in state {self.state}"
-        if name == "pause":
+        if name == "start":
+            if self.start_gate is None or self.start_gate.is_set():
+                return False, "this session starts its scenes itself"
+            self.start_gate.set()
+        elif name == "pause":
             self._pause.set()
         elif name == "resume":
             self._pause.clear()
@@ -208,6 +219,8 @@ class Controller:
             return detection, time.thread_time() - t0
 
         detection, seconds = await asyncio.get_running_loop().run_in_executor(None, work)
+        for listener in self.detection_listeners:
+            listener(frame.seq, detection)
         return _Perceived(frame, detection, 1000 * seconds)
 
     # --- one scene ---------------------------------------------------------------------------------
@@ -240,6 +253,8 @@ class Controller:
             await self.model.fault()  # type: ignore[attr-defined]
 
     async def _run_scene(self, scene: int) -> bool:
+        if self.start_gate is not None:
+            await self.start_gate.wait()
         t_scene, wall0 = self.now(), time.perf_counter()
         self.journal.write("scene_start", scene=scene, t=t_scene)
         await self.model.start()  # type: ignore[attr-defined]

@@ -22,6 +22,7 @@ class Journal:
         self.path = path
         path.parent.mkdir(parents=True, exist_ok=True)
         self._file: TextIO = path.open("a", encoding="utf-8")
+        self.records: list[dict[str, Any]] = []  # what this process wrote, for live metrics
 
     def write(self, kind: str, **fields: Any) -> dict[str, Any]:
         """Append one record (``kind`` plus fields, wall time added) and make it durable."""
@@ -29,6 +30,7 @@ class Journal:
         self._file.write(json.dumps(record, default=_plain) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
+        self.records.append(record)
         return record
 
     def close(self) -> None:

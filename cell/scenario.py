@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from cell.bus_link import attached_bus
 from cell.config import CellConfig, DriverSection
 from cell.controller import Controller
 from cell.hardware import CellDrivers, build_drivers, connected
@@ -71,6 +72,7 @@ def run_session(
     view_factory: Callable[[str, Path], Any] | None,
     root: Path = Path("runs"),
     objects: int | None = None,
+    wait_for_start: bool = False,
 ) -> SessionMetrics:
     """Calibrate once, then clear ``scenes`` scenes; returns the metrics recomputed from the journal."""
     config = with_objects(config, objects)
@@ -79,7 +81,7 @@ def run_session(
     view = view_factory(config.cell_id, folder) if view_factory is not None else None
 
     async def run() -> None:
-        async with connected(drivers):
+        async with connected(drivers), attached_bus(config, journal) as bus:
             controller = Controller(
                 config.cell_id,
                 drivers,
@@ -90,6 +92,10 @@ def run_session(
                 journal,
             )
             controller.image_dir = folder / "detections"
+            if wait_for_start:
+                controller.start_gate = asyncio.Event()
+            if bus is not None:
+                bus.connect(controller)
             if view is not None:
                 controller.attempt_listeners.append(view.on_attempt)
             sim = _sim_world(drivers)

@@ -1,0 +1,173 @@
+"""The Zenoh bus on loopback, real sessions: states in order, commands, liveliness."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import json
+import queue
+import time
+from pathlib import Path
+
+import zenoh
+
+from cell.bus import BusParams, CellBus
+from cell.bus_link import BusLink
+from cell.journal import read_journal
+from cell.monitor import open_session, send_command
+from tests.cell.fakes import FakeBin
+from tests.cell.test_controller import THREE_BOXES, make
+
+PORTS = itertools.count(17600)
+
+
+def bus_for(tmp_path: Path, **params: object) -> tuple[CellBus, str]:
+    port = next(PORTS)
+    endpoint = f"tcp/127.0.0.1:{port}"
+    return CellBus("bus-test", BusParams(listen=(endpoint,), **params), tmp_path), endpoint  # type: ignore[arg-type]
+
+
+def test_a_monitor_gets_every_state_in_order_and_the_final_metrics(tmp_path: Path) -> None:
+    bus, endpoint = bus_for(tmp_path, subscriber_wait_s=5.0)
+    controller, _, _, bin_, journal = make(tmp_path)
+    inbox: queue.Queue[dict] = queue.Queue()
+
+    async def run() -> None:
+        opening = asyncio.create_task(bus.open())  # waits for the monitor to subscribe
+        await asyncio.sleep(0.2)
+        monitor = await asyncio.to_thread(open_session, [endpoint])
+        sub = monitor.declare_subscriber(
+            "pickcell/bus-test/**", lambda s: inbox.put(json.loads(s.payload.to_bytes()))
+        )
+        await opening
+        link = BusLink(bus, journal)
+        link.connect(controller)
+        await controller.calibrate()
+        bin_.boxes = list(THREE_BOXES)
+        await controller.run_scene(0)
+        await link.close()
+        await asyncio.sleep(0.5)
+        sub.undeclare()
+        monitor.close()
+        await bus.close()
+
+    asyncio.run(run())
+    messages = []
+    while not inbox.empty():
+        messages.append(inbox.get())
+    received = [m["state"] for m in messages if m["kind"] == "state"]
+    journaled = [r["state"] for r in read_journal(journal.path) if r["kind"] == "state"]
+    assert received == journaled
+    assert all(m["schema"] == 1 and "wall_time" in m for m in messages)
+    final = [m for m in messages if m["kind"] == "metrics" and m.get("final")]
+    assert final and final[-1]["attempts"] == 3 and final[-1]["successes"] == 3
+    assert sum(1 for m in messages if m["kind"] == "attempt") == 3
+    assert any(m["kind"] == "detections" and m["grasps"] for m in messages)
+
+
+def test_commands_take_effect_and_invalid_ones_change_nothing(tmp_path: Path) -> None:
+    bus, endpoint = bus_for(tmp_path)
+    controller, _arm, _, bin_, journal = make(tmp_path)
+    replies: dict[str, dict | None] = {}
+
+    async def run() -> None:
+        await bus.open()
+        link = BusLink(bus, journal)
+        link.connect(controller)
+        await controller.calibrate()
+        replies["resume_in_ready"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "resume")
+        replies["status_state"] = {"state": controller.state}
+        bin_.boxes = list(THREE_BOXES)
+
+        second = asyncio.Event()
+
+        async def on_attempt(record: object) -> None:
+            if record.index == 1:  # type: ignore[attr-defined]
+                replies["pause"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "pause")
+            if record.index == 2:  # type: ignore[attr-defined]
+                second.set()
+                await asyncio.sleep(0.5)  # the estop arrives while the cell is busy
+
+        async def operator() -> None:  # an outside client: resume the pause, then estop
+            while controller.state != "paused":
+                await asyncio.sleep(0.01)
+            replies["resume"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "resume")
+            await second.wait()
+            replies["estop"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "estop")
+
+        controller.attempt_listeners.append(on_attempt)
+        resumer = asyncio.create_task(operator())
+        scene = asyncio.create_task(controller.run_scene(0))
+        with contextlib.suppress(asyncio.CancelledError):
+            await scene
+        await resumer
+        await link.close()
+        await bus.close()
+
+    asyncio.run(run())
+    assert replies["resume_in_ready"] == {
+        "schema": 1,
+        "accepted": False,
+        "reason": "resume is not valid in state ready",
+        "state": "ready",
+    }
+    assert replies["status_state"] == {"state": "ready"}
+    assert replies["pause"] is not None and replies["pause"]["accepted"]
+    assert replies["resume"] is not None and replies["resume"]["accepted"]
+    assert replies["estop"] is not None and replies["estop"]["accepted"]
+    states = [r["state"] for r in read_journal(journal.path) if r["kind"] == "state"]
+    assert "paused" in states and states[-1] == "stopped"
+    assert controller.state == "stopped"
+
+
+def test_liveliness_shows_the_cell_appear_and_go(tmp_path: Path) -> None:
+    bus, endpoint = bus_for(tmp_path)
+    seen: queue.Queue[tuple[str, bool]] = queue.Queue()
+
+    async def run() -> None:
+        await bus.open()
+        monitor = await asyncio.to_thread(open_session, [endpoint])
+        sub = monitor.liveliness().declare_subscriber(
+            "pickcell/*/alive",
+            lambda s: seen.put((str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
+            history=True,
+        )
+        await asyncio.sleep(0.5)
+        await bus.close()
+        deadline = time.time() + 5
+        while time.time() < deadline and seen.qsize() < 2:
+            await asyncio.sleep(0.05)
+        sub.undeclare()
+        monitor.close()
+
+    asyncio.run(run())
+    events = [seen.get() for _ in range(seen.qsize())]
+    assert events[:2] == [("pickcell/bus-test/alive", True), ("pickcell/bus-test/alive", False)]
+
+
+def test_the_controller_keeps_running_when_its_monitor_vanishes(tmp_path: Path) -> None:
+    bus, endpoint = bus_for(tmp_path)
+    controller, _, _, bin_, journal = make(tmp_path)
+
+    async def run() -> bool:
+        await bus.open()
+        monitor = await asyncio.to_thread(open_session, [endpoint])
+        monitor.declare_subscriber("pickcell/**", lambda s: None)
+        link = BusLink(bus, journal)
+        link.connect(controller)
+        await controller.calibrate()
+        bin_.boxes = list(THREE_BOXES)
+
+        async def drop_monitor(record: object) -> None:
+            if record.index == 1:  # type: ignore[attr-defined]
+                monitor.close()
+
+        controller.attempt_listeners.append(drop_monitor)
+        cleared = await controller.run_scene(0)
+        await link.close()
+        await bus.close()
+        return cleared
+
+    assert asyncio.run(run())
+    assert FakeBin is not None
