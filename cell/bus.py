@@ -43,6 +43,7 @@ class BusParams(StrictParams):
     connect: tuple[str, ...] = ()
     prefix: str | None = Field(None, description="key prefix; default pickcell/<cell_id>")
     metrics_period_s: float = Field(1.0, gt=0.0, le=60.0)
+    camera_rate_hz: float = Field(0.0, ge=0.0, le=30.0, description="camera/rgb JPEG rate; 0 = off")
     subscriber_wait_s: float = Field(
         0.5, ge=0.0, le=10.0, description="at open, wait this long for connected monitors to subscribe [s]"
     )
@@ -123,7 +124,7 @@ class CellBus:
             raise DriverError(
                 "bus", f"Zenoh session did not open on {list(self.params.listen)}: {exc}"
             ) from None
-        for key in ("state", "event", "metrics", "detections"):
+        for key in ("state", "event", "metrics", "detections", "camera/rgb"):
             self._publishers[key] = self._session.declare_publisher(f"{self.prefix}/{key}")
         for name in COMMANDS:
             self._declared.append(
@@ -185,6 +186,9 @@ class CellBus:
         return {"schema": SCHEMA, "accepted": accepted, "reason": reason, "state": self.state_of()}
 
     def publish(self, key: str, payload: str) -> None:
+        self.publish_bytes(key, payload.encode())
+
+    def publish_bytes(self, key: str, payload: bytes) -> None:
         publisher = self._publishers.get(key)
         if publisher is not None:
             publisher.put(payload)

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import time
 from collections.abc import AsyncIterator
 from typing import Any
+
+import cv2
 
 from cell.bus import CellBus, message
 from cell.config import CellConfig
 from cell.journal import Journal
 from cell.metrics import compute_metrics
 from cell.records import AttemptRecord
+from drivers.base import RGBDFrame
 from perception.report import detection_json
 from perception.types import Detection
 
@@ -22,6 +26,7 @@ class BusLink:
     def __init__(self, bus: CellBus, journal: Journal) -> None:
         self.bus, self.journal = bus, journal
         self._metrics_task: asyncio.Task[None] | None = None
+        self._last_image = -1e9
 
     def metrics(self) -> dict[str, Any]:
         return compute_metrics(self.journal.records).as_json()
@@ -39,11 +44,18 @@ class BusLink:
     async def on_attempt(self, record: AttemptRecord) -> None:
         self.bus.publish("event", message("attempt", cell=self.bus.cell_id, attempt=record.as_json()))
 
-    def on_detection(self, seq: int, detection: Detection) -> None:
-        self.bus.publish(
-            "detections",
-            message("detections", cell=self.bus.cell_id, frame_seq=seq, **detection_json(detection)),
+    def on_detection(self, frame: RGBDFrame, detection: Detection) -> None:
+        payload = message(
+            "detections", cell=self.bus.cell_id, frame_seq=frame.seq, **detection_json(detection)
         )
+        self.bus.publish("detections", payload)
+        rate = self.bus.params.camera_rate_hz
+        now = time.monotonic()
+        if rate > 0 and now - self._last_image >= 1.0 / rate:
+            self._last_image = now
+            ok, jpeg = cv2.imencode(".jpg", frame.rgb[:, :, ::-1], [cv2.IMWRITE_JPEG_QUALITY, 80])
+            if ok:
+                self.bus.publish_bytes("camera/rgb", jpeg.tobytes())
 
     async def _publish_metrics(self, controller: Any) -> None:
         while True:

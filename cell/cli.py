@@ -19,6 +19,15 @@ from typing import Any
 
 import yaml
 
+from cell.commands import (
+    cmd_bench_bus,
+    cmd_bench_cycle,
+    cmd_cmd,
+    cmd_diagram,
+    cmd_monitor,
+    cmd_report,
+    cmd_run,
+)
 from cell.config import CellConfig, DriverSection, load_config
 from cell.hardware import build_drivers, connected
 from drivers.errors import CellError, ConfigError
@@ -255,105 +264,6 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
     return 0
 
 
-def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
-    """Apply ``--gui``, ``--realtime`` and ``--objects`` to the world section of a sim config."""
-    if "world" not in config.drivers:
-        return config
-    world = config.drivers["world"]
-    update: dict[str, Any] = {}
-    if getattr(args, "gui", False):
-        update["gui"] = True
-    if getattr(args, "realtime", False):
-        update["realtime"] = True
-    if getattr(args, "objects", None):
-        update["scene"] = world.params.scene.model_copy(update={"objects": args.objects})  # type: ignore[attr-defined]
-    if not update:
-        return config
-    sections = dict(config.drivers)
-    sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
-    return dataclasses.replace(config, drivers=sections)
-
-
-def cmd_run(args: argparse.Namespace) -> int:
-    from cell.progress import RunView
-    from cell.scenario import run_session
-
-    config = _with_overrides(load_config(args.config), args)
-    seed = config.seed if args.seed is None else args.seed
-    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start)
-    return 0
-
-
-def cmd_bench_cycle(args: argparse.Namespace) -> int:
-    import tempfile
-
-    from cell.scenario import run_session
-
-    rows: dict[str, Any] = {}
-    for path in args.configs:
-        base = load_config(path)
-        rows[base.cell_id] = {}
-        for concurrency in (True, False):
-            config = dataclasses.replace(
-                base, controller=base.controller.model_copy(update={"concurrency": concurrency})
-            )
-            with tempfile.TemporaryDirectory() as root:
-                m = run_session(
-                    config,
-                    args.scenes,
-                    base.seed if args.seed is None else args.seed,
-                    None,
-                    Path(root),
-                    objects=args.objects,
-                )
-            rows[base.cell_id]["concurrent" if concurrency else "sequential"] = {
-                "attempts": m.attempts,
-                "success_rate": m.success_rate,
-                "picks_per_hour_clock": m.picks_per_hour_clock,
-                "cycle_s_mean": m.cycle_s_mean,
-                "arm_wait_s_mean": m.arm_wait_s_mean,
-                "arm_wait_s_total": m.arm_wait_s_total,
-                "perception_ms_mean": m.perception_ms_mean,
-            }
-    result = {"benchmark": "cycle", "scenes": args.scenes, "objects": args.objects, "cells": rows}
-    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
-    return 0
-
-
-def cmd_report(args: argparse.Namespace) -> int:
-    from cell.progress import print_metrics
-    from cell.session import report
-
-    metrics = report(Path(args.session))
-    if args.json:
-        print(json.dumps(metrics.as_json()))
-    else:
-        print_metrics(Path(args.session).name, metrics)
-    return 0
-
-
-def cmd_diagram(args: argparse.Namespace) -> int:
-    from cell.machine import export_diagram
-
-    export_diagram(str(args.out))
-    print(f"{args.out}: state machine as Graphviz dot (render: dot -Tpng {args.out} -o cell.png)")
-    return 0
-
-
-def cmd_monitor(args: argparse.Namespace) -> int:
-    from cell.monitor import monitor
-
-    return monitor(args.connect, args.cell, args.json, args.duration)
-
-
-def cmd_cmd(args: argparse.Namespace) -> int:
-    from cell.monitor import print_command_reply, send_command
-
-    return print_command_reply(
-        send_command(args.connect, args.cell, args.name, args.timeout), args.cell, args.name
-    )
-
-
 def _robot_configs(parser: argparse.ArgumentParser) -> None:
     """CONFIGS..., defaulting to the three robots' sim cells."""
     default = [Path(f"configs/{r}_sim.yaml") for r in ("ur5", "baxter", "yumi")]
@@ -434,6 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
     mon.add_argument("--cell", default=None, help="only this cell id")
     mon.add_argument("--json", action="store_true", help="one JSON line per message")
     mon.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    mon.add_argument("--zenoh-config", default=None, help="Zenoh JSON5 file: credentials, TLS")
     mon.set_defaults(func=cmd_monitor)
 
     cmd = sub.add_parser("cmd", help="send a command to a cell; exits non-zero when refused")
@@ -441,7 +352,17 @@ def build_parser() -> argparse.ArgumentParser:
     cmd.add_argument("--cell", required=True)
     cmd.add_argument("--connect", action="append", default=None)
     cmd.add_argument("--timeout", type=float, default=5.0)
+    cmd.add_argument("--zenoh-config", default=None, help="Zenoh JSON5 file: credentials, TLS")
     cmd.set_defaults(func=cmd_cmd)
+
+    bench_bus = bench.add_parser("bus", help="state latency on loopback; cycle time with the bus on and off")
+    bench_bus.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    bench_bus.add_argument("--samples", type=int, default=500)
+    bench_bus.add_argument("--port", type=int, default=17900)
+    bench_bus.add_argument("--scenes", type=int, default=1)
+    bench_bus.add_argument("--objects", type=int, default=4)
+    bench_bus.add_argument("--json", action="store_true")
+    bench_bus.set_defaults(func=cmd_bench_bus)
 
     rep = sub.add_parser("report", help="recompute a session's metrics from its journal")
     rep.add_argument("session", type=Path)

@@ -104,7 +104,7 @@ class Controller:
         self._task: asyncio.Task[Any] | None = None
         self.image_dir: Path | None = None  # annotated detection image of every attempt goes here
         self.start_gate: asyncio.Event | None = None  # set: scenes wait for a start command
-        self.detection_listeners: list[Callable[[int, Detection], None]] = []
+        self.detection_listeners: list[Callable[[RGBDFrame, Detection], None]] = []
 
     # --- time ----------------------------------------------------------------------------
 
@@ -220,7 +220,7 @@ class Controller:
 
         detection, seconds = await asyncio.get_running_loop().run_in_executor(None, work)
         for listener in self.detection_listeners:
-            listener(frame.seq, detection)
+            listener(frame, detection)
         return _Perceived(frame, detection, 1000 * seconds)
 
     # --- one scene ---------------------------------------------------------------------------------

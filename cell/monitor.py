@@ -22,18 +22,22 @@ from rich.table import Table
 from drivers.errors import DriverError
 
 
-def client_config(connect: list[str]) -> zenoh.Config:
-    config = zenoh.Config()
+def client_config(connect: list[str], zenoh_config: str | None = None) -> zenoh.Config:
+    """A connecting session; ``zenoh_config`` (JSON5) carries credentials and TLS settings."""
+    config = zenoh.Config.from_file(zenoh_config) if zenoh_config else zenoh.Config()
     config.insert_json5("mode", '"peer"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("listen/endpoints", "[]")
     config.insert_json5("connect/endpoints", json.dumps(connect))
+    # Retry often while the cell is not up yet, so a monitor started first catches its first state.
+    retry = {"period_init_ms": 100, "period_max_ms": 400, "period_increase_factor": 1.5}
+    config.insert_json5("connect/retry", json.dumps(retry))
     return config
 
 
-def open_session(connect: list[str]) -> Any:
+def open_session(connect: list[str], zenoh_config: str | None = None) -> Any:
     try:
-        return zenoh.open(client_config(connect))
+        return zenoh.open(client_config(connect, zenoh_config))
     except Exception as exc:
         raise DriverError("monitor", f"cannot open a Zenoh session to {connect}: {exc}") from None
 
@@ -102,10 +106,16 @@ def render(rows: dict[str, CellRow]) -> Table:
     return table
 
 
-def monitor(connect: list[str], cell: str | None, as_json: bool, duration: float | None) -> int:
+def monitor(
+    connect: list[str],
+    cell: str | None,
+    as_json: bool,
+    duration: float | None,
+    zenoh_config: str | None = None,
+) -> int:
     """Run until interrupted (or ``duration`` [s]); one JSON line per message with ``as_json``."""
     inbox: queue.Queue[tuple[str, bytes | None, bool | None]] = queue.Queue()
-    session = open_session(connect)
+    session = open_session(connect, zenoh_config)
     pattern = f"pickcell/{cell or '*'}"
     subs = [
         session.declare_subscriber(
@@ -162,9 +172,12 @@ class _Null:
         return None
 
 
-def send_command(connect: list[str], cell: str, name: str, timeout_s: float = 5.0) -> dict[str, Any] | None:
-    """Query ``pickcell/<cell>/cmd/<name>``; the reply, or None when no cell answered."""
-    session = open_session(connect)
+def send_command(
+    connect: list[str], cell: str, name: str, timeout_s: float = 5.0, zenoh_config: str | None = None
+) -> dict[str, Any] | None:
+    """Query ``pickcell/<cell>/cmd/<name>``; the reply, or None when no cell answered (or the
+    access control dropped the query: a denied command gets no reply at all)."""
+    session = open_session(connect, zenoh_config)
     try:
         for reply in session.get(f"pickcell/{cell}/cmd/{name}", payload="{}", timeout=timeout_s):
             if reply.ok is not None:

@@ -171,3 +171,32 @@ def test_the_controller_keeps_running_when_its_monitor_vanishes(tmp_path: Path) 
 
     assert asyncio.run(run())
     assert FakeBin is not None
+
+
+def test_camera_images_are_published_as_jpeg_when_asked(tmp_path: Path) -> None:
+    bus, endpoint = bus_for(tmp_path, subscriber_wait_s=5.0, camera_rate_hz=30.0)
+    controller, _, _, bin_, journal = make(tmp_path)
+    images: queue.Queue[bytes] = queue.Queue()
+
+    async def run() -> None:
+        opening = asyncio.create_task(bus.open())
+        await asyncio.sleep(0.2)
+        monitor = await asyncio.to_thread(open_session, [endpoint])
+        sub = monitor.declare_subscriber(
+            "pickcell/bus-test/camera/rgb", lambda s: images.put(s.payload.to_bytes())
+        )
+        await opening
+        link = BusLink(bus, journal)
+        link.connect(controller)
+        await controller.calibrate()
+        bin_.boxes = list(THREE_BOXES[:1])
+        await controller.run_scene(0)
+        await asyncio.sleep(0.3)
+        await link.close()
+        sub.undeclare()
+        monitor.close()
+        await bus.close()
+
+    asyncio.run(run())
+    assert not images.empty()
+    assert images.get()[:2] == b"\xff\xd8"  # a JPEG
