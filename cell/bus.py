@@ -44,6 +44,9 @@ class BusParams(StrictParams):
     prefix: str | None = Field(None, description="key prefix; default pickcell/<cell_id>")
     metrics_period_s: float = Field(1.0, gt=0.0, le=60.0)
     camera_rate_hz: float = Field(0.0, ge=0.0, le=30.0, description="camera/rgb JPEG rate; 0 = off")
+    lease_ms: int = Field(
+        10000, ge=100, le=600000, description="a lost session is declared gone after this [ms] (Zenoh lease)"
+    )
     subscriber_wait_s: float = Field(
         0.5, ge=0.0, le=10.0, description="at open, wait this long for connected monitors to subscribe [s]"
     )
@@ -74,6 +77,7 @@ def zenoh_config(params: BusParams, base_dir: Path | None = None) -> zenoh.Confi
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
     config.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+    config.insert_json5("transport/link/tx/lease", str(params.lease_ms))
     return config
 
 
