@@ -27,6 +27,7 @@ from typing import Any, Literal
 import zenoh
 from pydantic import Field
 
+from cell.journal import json_default
 from drivers.errors import ConfigError, DriverError
 from drivers.params import StrictParams
 
@@ -82,15 +83,9 @@ def zenoh_config(params: BusParams, base_dir: Path | None = None) -> zenoh.Confi
 
 
 def message(kind: str, **fields: Any) -> str:
-    return json.dumps({"schema": SCHEMA, "kind": kind, "wall_time": time.time(), **fields}, default=_plain)
-
-
-def _plain(value: Any) -> Any:
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if hasattr(value, "value"):
-        return value.value
-    return str(value)
+    return json.dumps(
+        {"schema": SCHEMA, "kind": kind, "wall_time": time.time(), **fields}, default=json_default
+    )
 
 
 CommandHandler = Callable[[str], Awaitable[tuple[bool, str]]]
@@ -161,7 +156,7 @@ class CellBus:
             name, query = await self._queries.get()
             try:
                 reply = await self._answer(name, query)
-                query.reply(query.key_expr, json.dumps(reply, default=_plain))
+                query.reply(query.key_expr, json.dumps(reply, default=json_default))
             except Exception:  # a bad query must not end the bus
                 log.exception("%s: query %s failed", self.cell_id, name)
             finally:

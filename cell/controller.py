@@ -21,12 +21,13 @@ from typing import Any
 import cv2
 import numpy as np
 
+from cell.camera_view import pick_bin_roi, region_gone, split_transfer
 from cell.controller_params import ControllerParams
 from cell.hardware import CellDrivers
 from cell.journal import Journal
 from cell.machine import CellModel, build_machine
 from cell.records import AttemptRecord, FailureKind
-from drivers.base import JointTrajectory, RGBDFrame, World
+from drivers.base import RGBDFrame, World
 from drivers.errors import CellError, DriverError
 from drivers.layout import CellLayout
 from motion.collision import CellCollisionModel, layout_boxes
@@ -37,7 +38,6 @@ from motion.plan import PickPlan, PlanParams, Step, plan_pick
 from motion.robots import robot_spec
 from motion.trajectory import joint_move
 from perception.background import BackgroundModel, make_background
-from perception.geometry import box_footprint_mask
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.report import grasp_json
 from perception.types import Detection, GraspPose
@@ -459,37 +459,7 @@ class Controller:
         return following, wait
 
     def _split_transfer(self, steps: list[Step]) -> list[Step]:
-        """Cut the transfer where the TCP leaves the pick bin's view, so capture can start there."""
-        out: list[Step] = []
-        b = self.layout.pick_bin
-        half = np.asarray(b.inner_size) / 2 + self.params.view_margin_m
-        for step in steps:
-            traj = step.trajectory
-            if step.name != "transfer" or traj is None or len(traj.times) < 4:
-                out.append(step)
-                continue
-            cut = next(
-                (
-                    i
-                    for i in range(1, len(traj.times) - 1)
-                    if np.any(np.abs(self.kin.fk(traj.positions[i])[:2, 3] - np.asarray(b.center)) > half)
-                ),
-                None,
-            )
-            if cut is None:
-                out.append(step)
-                continue
-            first = JointTrajectory(
-                traj.joint_names, traj.times[: cut + 1], traj.positions[: cut + 1], traj.velocities[: cut + 1]
-            )
-            rest = JointTrajectory(
-                traj.joint_names,
-                traj.times[cut:] - traj.times[cut],
-                traj.positions[cut:],
-                traj.velocities[cut:],
-            )
-            out += [Step("transfer", first), Step("transfer_out", rest)]
-        return out
+        return split_transfer(steps, self.kin, self.layout, self.params.view_margin_m)
 
     async def _perceive_timed(
         self, frame: RGBDFrame, avoid: list[GraspPose], record: AttemptRecord
@@ -505,32 +475,9 @@ class Controller:
         return bool(width > closed + 0.003)
 
     def _region_gone(self, grasp: GraspPose, following: _Perceived) -> bool:
-        """Is the surface under the grasp now lower than the object that was there?"""
-        background = self.background
-        if background is None:
+        if self.background is None:
             return False
-        u, v = (round(c) for c in grasp.rect.center)
-        height = background.depth - following.frame.depth
-        patch = height[max(v - 3, 0) : v + 4, max(u - 3, 0) : u + 4]
-        finite = patch[np.isfinite(patch)]
-        if finite.size == 0:
-            return True
-        return bool(np.median(finite) < grasp.object_height - self.params.removal_margin_m)
-
-
-def pick_bin_roi(layout: CellLayout, frame: RGBDFrame) -> Any:
-    """Image area inside the pick bin (floor to rim): objects elsewhere (placed ones) are not ours."""
-    b = layout.pick_bin
-    hx, hy = b.inner_size[0] / 2, b.inner_size[1] / 2
-    corners = np.array(
-        [
-            [b.center[0] + sx * hx, b.center[1] + sy * hy, z]
-            for sx in (-1, 1)
-            for sy in (-1, 1)
-            for z in (b.floor_thickness, b.floor_thickness + b.wall_height)
-        ]
-    )
-    return box_footprint_mask(corners, frame.T_world_camera, frame.intrinsics)
+        return region_gone(grasp, self.background.depth, following.frame.depth, self.params.removal_margin_m)
 
 
 def _count_rejections(detection: Detection) -> dict[str, int]:

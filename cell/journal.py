@@ -27,7 +27,7 @@ class Journal:
     def write(self, kind: str, **fields: Any) -> dict[str, Any]:
         """Append one record (``kind`` plus fields, wall time added) and make it durable."""
         record = {"schema": SCHEMA, "kind": kind, "wall_time": time.time(), **fields}
-        self._file.write(json.dumps(record, default=_plain) + "\n")
+        self._file.write(json.dumps(record, default=json_default) + "\n")
         self._file.flush()
         os.fsync(self._file.fileno())
         self.records.append(record)
@@ -38,7 +38,7 @@ class Journal:
             self._file.close()
 
 
-def _plain(value: Any) -> Any:
+def json_default(value: Any) -> Any:
     if hasattr(value, "tolist"):
         return value.tolist()
     if hasattr(value, "value"):
