@@ -48,6 +48,7 @@ class CellRow:
     state: str = "?"
     alive: bool = True
     attempts: int = 0
+    objects_left: int | None = None  # object regions in the cell's last frame
     success_rate: float | None = None
     completion_rate: float | None = None
     picks_per_hour: float | None = None
@@ -78,6 +79,8 @@ def apply(rows: dict[str, CellRow], key: str, body: dict[str, Any] | None, alive
         row.success_rate = body.get("success_rate")
         row.completion_rate = body.get("completion_rate")
         row.picks_per_hour = body.get("picks_per_hour_clock")
+    elif kind == "detections":
+        row.objects_left = len(body.get("regions", []))
     elif kind == "attempt":
         attempt = body.get("attempt", {})
         if attempt.get("failure"):
@@ -90,7 +93,18 @@ def _pct(v: float | None) -> str:
 
 def render(rows: dict[str, CellRow]) -> Table:
     table = Table(title="pickcell cells")
-    for column in ("cell", "alive", "state", "attempts", "success", "completion", "picks/h", "last failure"):
+    columns = (
+        "cell",
+        "alive",
+        "state",
+        "attempts",
+        "objects left",
+        "success",
+        "completion",
+        "picks/h",
+        "last failure",
+    )
+    for column in columns:
         table.add_column(column)
     for row in sorted(rows.values(), key=lambda r: r.cell):
         table.add_row(
@@ -98,6 +112,7 @@ def render(rows: dict[str, CellRow]) -> Table:
             "[green]alive[/]" if row.alive else "[red]gone[/]",
             row.state,
             str(row.attempts),
+            "-" if row.objects_left is None else str(row.objects_left),
             _pct(row.success_rate),
             _pct(row.completion_rate),
             "-" if row.picks_per_hour is None else f"{row.picks_per_hour:.0f}",
