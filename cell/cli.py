@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import dataclasses
 import json
 import logging
 import sys
@@ -28,7 +27,7 @@ from cell.commands import (
     cmd_report,
     cmd_run,
 )
-from cell.config import CellConfig, DriverSection, load_config
+from cell.config import CellConfig, load_config
 from cell.hardware import build_drivers, connected
 from drivers.errors import CellError, ConfigError
 
@@ -42,11 +41,8 @@ def _sim_parts(config: CellConfig, gui: bool = False) -> tuple[Any, Any]:
     """
     from drivers.sim import SimKinectCamera, SimWorld  # sim tools only
 
-    if gui and "world" in config.drivers:
-        world = config.drivers["world"]
-        sections = dict(config.drivers)
-        sections["world"] = DriverSection(world.driver, world.params.model_copy(update={"gui": True}))
-        config = dataclasses.replace(config, drivers=sections)
+    if gui:
+        config = config.with_world(gui=True)
     drivers = build_drivers(config)
     if not isinstance(drivers.world, SimWorld):
         raise ConfigError(

@@ -12,26 +12,13 @@ import json
 from pathlib import Path
 from typing import Any
 
-from cell.config import CellConfig, DriverSection, load_config
+from cell.config import CellConfig, load_config
 
 
 def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
     """Apply ``--gui``, ``--realtime`` and ``--objects`` to the world section of a sim config."""
-    if "world" not in config.drivers:
-        return config
-    world = config.drivers["world"]
-    update: dict[str, Any] = {}
-    if getattr(args, "gui", False):
-        update["gui"] = True
-    if getattr(args, "realtime", False):
-        update["realtime"] = True
-    if getattr(args, "objects", None):
-        update["scene"] = world.params.scene.model_copy(update={"objects": args.objects})  # type: ignore[attr-defined]
-    if not update:
-        return config
-    sections = dict(config.drivers)
-    sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
-    return dataclasses.replace(config, drivers=sections)
+    update = {k: True for k in ("gui", "realtime") if getattr(args, k, False)}
+    return config.with_world(objects=getattr(args, "objects", None), **update)
 
 
 def cmd_run(args: argparse.Namespace) -> int:

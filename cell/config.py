@@ -8,6 +8,7 @@ the dotted key path and the reason, and nothing is half-loaded.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -72,6 +73,22 @@ class CellConfig:
     motion: PlanParams
     controller: ControllerParams
     bus: BusParams
+
+    def with_world(self, *, objects: int | None = None, **update: Any) -> CellConfig:
+        """A copy with the sim world's parameters updated (``objects`` sets the scene's count).
+
+        A config without a world section (a real cell) is returned unchanged.
+        """
+        if "world" not in self.drivers:
+            return self
+        world = self.drivers["world"]
+        if objects:
+            update["scene"] = world.params.scene.model_copy(update={"objects": objects})  # type: ignore[attr-defined]
+        if not update:
+            return self
+        sections = dict(self.drivers)
+        sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
+        return dataclasses.replace(self, drivers=sections)
 
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""

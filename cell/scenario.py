@@ -9,13 +9,12 @@ controller itself never sees any of it. On a real cell (no sim world) it clears 
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from cell.bus_link import attached_bus
-from cell.config import CellConfig, DriverSection
+from cell.config import CellConfig
 from cell.controller import Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal
@@ -55,16 +54,6 @@ def journal_truth(world: Any, journal: Journal, scene: int) -> None:
     )
 
 
-def with_objects(config: CellConfig, objects: int | None) -> CellConfig:
-    if not objects or "world" not in config.drivers:
-        return config
-    world = config.drivers["world"]
-    scene = world.params.scene.model_copy(update={"objects": objects})  # type: ignore[attr-defined]
-    sections = dict(config.drivers)
-    sections["world"] = DriverSection(world.driver, world.params.model_copy(update={"scene": scene}))
-    return dataclasses.replace(config, drivers=sections)
-
-
 def run_session(
     config: CellConfig,
     scenes: int,
@@ -75,7 +64,7 @@ def run_session(
     wait_for_start: bool = False,
 ) -> SessionMetrics:
     """Calibrate once, then clear ``scenes`` scenes; returns the metrics recomputed from the journal."""
-    config = with_objects(config, objects)
+    config = config.with_world(objects=objects)
     drivers = build_drivers(config)
     folder, journal = new_session(config, root)
     view = view_factory(config.cell_id, folder) if view_factory is not None else None
