@@ -34,9 +34,6 @@ class BackgroundParams(StrictParams):
     min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of frames valid per pixel")
     open_kernel_px: int = Field(3, ge=1, le=31, description="morphological opening (odd) [px]")
     min_region_px: int = Field(40, ge=1, description="smaller blobs are noise [px]")
-    split_step_m: float = Field(
-        0.0, ge=0.0, description="depth step within 3x3 px that separates touching objects [m]; 0 off"
-    )
     gmm_history: int = Field(50, ge=2)
     gmm_var_threshold: float = Field(25.0, gt=0.0)
 
@@ -131,18 +128,3 @@ def make_background(frames: Sequence[RGBDFrame], params: BackgroundParams) -> Ba
     if params.method == "rgb_gmm":
         return RgbGmmBackground(frames, params)
     return DepthBackground(frames, params)
-
-
-def split_at_depth_steps(mask: Mask, depth: npt.NDArray[np.float32], step_m: float) -> Mask:
-    """Remove foreground pixels on a depth step, so touching objects of different heights part.
-
-    The 3x3 range (max - min) of depth, with invalid pixels filled by their neighbourhood's
-    maximum, marks steps; objects that touch at the same height stay one region.
-    """
-    if step_m <= 0:
-        return mask
-    far = np.where(np.isfinite(depth), depth, np.float32(0.0))
-    near = np.where(np.isfinite(depth), depth, np.float32(1e3))
-    kernel = np.ones((3, 3), np.uint8)
-    step = cv2.dilate(far, kernel) - cv2.erode(near, kernel)
-    return mask & ~((step > step_m) & (step < 1e2))

@@ -29,12 +29,15 @@ def bench_perception(
     rows = {}
     for count, frames in frames_by_count.items():
         times, grasps = [], []
+        stages: dict[str, list[float]] = {}
         for frame in frames:
             detector.detect(frame)  # warm-up
             for _ in range(repeats):
                 t0 = time.perf_counter()
                 result = detector.detect(frame)
                 times.append(1000 * (time.perf_counter() - t0))
+                for stage, ms in result.timings_ms.items():
+                    stages.setdefault(stage, []).append(ms)
             grasps.append(len(result.grasps))
         rows[str(count)] = {
             "p50_ms": round(statistics.median(times), 2),
@@ -43,5 +46,6 @@ def bench_perception(
             "frames": len(frames),
             "detections": len(times),
             "valid_grasps_median": statistics.median(grasps),
+            "stage_p50_ms": {k: round(statistics.median(v), 2) for k, v in stages.items()},
         }
     return {"latency_by_objects": rows}

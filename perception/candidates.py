@@ -19,7 +19,7 @@ from pydantic import Field
 from drivers.params import StrictParams
 from perception.gripper import GripperGeometry
 from perception.lines import LineBatch, grasps_from_lines, normal_field
-from perception.mip import is_rectangular, mip_grasps
+from perception.mip import mip_grasps
 from perception.types import GraspRect, Region
 
 FloatArray = npt.NDArray[np.float64]
@@ -69,7 +69,7 @@ def skeleton(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     Like the thesis's thinning skeleton it runs midway between the contours; it need not be
     connected, since only its points and their local orientation are used.
     """
-    padded = np.pad(mask.astype(np.uint8), 1)
+    padded = cv2.copyMakeBorder(mask.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
     ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
     return np.asarray(ridge[1:-1, 1:-1], dtype=bool)
@@ -131,9 +131,9 @@ def frame_candidates(
     for region in regions:
         px = fx / region.top_depth
         if "mip" in params.generators:
-            mip = mip_grasps(region, gripper.finger_width_m * px)
+            mip, rectangular = mip_grasps(region, gripper.finger_width_m * px)
             out.extend(mip)
-            if params.rectangle_shortcut and len(mip) == 1 and is_rectangular(region):
+            if params.rectangle_shortcut and rectangular:
                 continue  # seed 000: the rectangular special case's grasp is used directly
         for source, name in enumerate(LINE_SOURCES):
             if name in params.generators:
@@ -162,5 +162,17 @@ def frame_candidates(
         max(r.bbox[1] + r.bbox[3] for r in regions),
     )
     normals = normal_field(labels, window)
-    out.extend(grasps_from_lines(batch, labels, normals, np.deg2rad(params.friction_cone_deg), LINE_SOURCES))
+    top_depth = np.full(max(r.label for r in regions) + 1, np.inf)
+    top_depth[[r.label for r in regions]] = [r.top_depth for r in regions]
+    out.extend(
+        grasps_from_lines(
+            batch,
+            labels,
+            normals,
+            np.deg2rad(params.friction_cone_deg),
+            LINE_SOURCES,
+            top_depth,
+            gripper.clearance_m,
+        )
+    )
     return out

@@ -6,7 +6,9 @@ label image:
 
 1. drop lines whose ends lie on their object (it is wider than the stroke there);
 2. trim each end toward the object, leaving ``contact_margin`` between finger and object;
-3. drop lines whose finger footprints touch another region;
+3. drop lines whose finger footprints touch another region that is not clearly lower (its top
+   less than ``clearance`` below this region's top); a lower neighbour is left to validation,
+   which measures the depth under each finger;
 4. antipodal check: at the outer two contacts (where the line enters and leaves the object) the
    closing direction must lie inside the friction cone of the surface normal.
 
@@ -51,19 +53,33 @@ class LineBatch:
     finger_thickness: FloatArray
 
 
+SOBEL_TAPS = ((-1, 1.0), (0, 2.0), (1, 1.0))  # 3x3 Sobel: (offset across the derivative, weight)
+
+
 @dataclass(frozen=True)
 class NormalField:
-    """Outward unit normals (gx, gy) of the smoothed foreground over an image window."""
+    """Outward unit normals of the smoothed foreground, evaluated only where they are asked for.
 
-    gx: npt.NDArray[np.float32]
-    gy: npt.NDArray[np.float32]
+    The 3x3 Sobel gradient is taken at the requested points alone (a gather of their
+    neighbours), so the cost follows the number of contacts, not the window's area.
+    """
+
+    smooth: npt.NDArray[np.float32]  # blurred foreground (0..1) over the window
     origin: tuple[int, int]  # (u, v) of the window's top-left pixel
 
     def at(self, pts: FloatArray) -> FloatArray:
         """Normals (N, 2) at image points (N, 2)."""
-        u = np.clip(np.rint(pts[:, 0] - self.origin[0]).astype(np.int64), 0, self.gx.shape[1] - 1)
-        v = np.clip(np.rint(pts[:, 1] - self.origin[1]).astype(np.int64), 0, self.gx.shape[0] - 1)
-        return np.stack([self.gx[v, u], self.gy[v, u]], axis=1).astype(np.float64)
+        h, w = self.smooth.shape
+        u = np.clip(np.rint(pts[:, 0] - self.origin[0]).astype(np.intp), 1, w - 2)
+        v = np.clip(np.rint(pts[:, 1] - self.origin[1]).astype(np.intp), 1, h - 2)
+        s = self.smooth
+        gx = np.zeros(len(pts))
+        gy = np.zeros(len(pts))
+        for offset, weight in SOBEL_TAPS:
+            gx += weight * (s[v + offset, u + 1] - s[v + offset, u - 1])
+            gy += weight * (s[v + 1, u + offset] - s[v - 1, u + offset])
+        norm = np.hypot(gx, gy) + 1e-6
+        return np.stack([-gx / norm, -gy / norm], axis=1)  # the gradient points into the object
 
 
 def normal_field(labels: npt.NDArray[np.int32], window: tuple[int, int, int, int]) -> NormalField:
@@ -72,11 +88,7 @@ def normal_field(labels: npt.NDArray[np.int32], window: tuple[int, int, int, int
     x0, y0 = max(window[0] - NORMAL_PAD, 0), max(window[1] - NORMAL_PAD, 0)
     x1, y1 = min(window[2] + NORMAL_PAD, w), min(window[3] + NORMAL_PAD, h)
     m = (labels[y0:y1, x0:x1] > 0).astype(np.float32)
-    smooth = cv2.GaussianBlur(m, (5, 5), 1.2)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
-    norm = np.hypot(gx, gy) + np.float32(1e-6)
-    return NormalField(-gx / norm, -gy / norm, (x0, y0))  # the gradient points into the object
+    return NormalField(np.asarray(cv2.GaussianBlur(m, (5, 5), 1.2), dtype=np.float32), (x0, y0))
 
 
 def sample_pixels(
@@ -96,6 +108,12 @@ def sample_pixels(
     return values, inside
 
 
+_ALONG, _ACROSS = np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5))
+FOOTPRINT_ALONG = _ALONG.ravel()  # sample offsets in finger thicknesses, outward from the face
+FOOTPRINT_ACROSS = _ACROSS.ravel()  # and in finger widths, across the closing direction
+SIDES = np.array([-1.0, 1.0])
+
+
 def finger_samples(
     centres: FloatArray,
     dirs: FloatArray,
@@ -109,16 +127,16 @@ def finger_samples(
     """
     n = len(centres)
     perp = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    a0, c0 = (g.ravel() for g in np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5)))
-    a = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * a0[None, :]  # (N, S)
-    c = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * c0[None, :]
-    out = []
-    for sign in (-1.0, 1.0):
-        face = centres + sign * dirs * half_open[:, None]
-        out.append(
-            face[:, None, :] + sign * dirs[:, None, :] * a[:, :, None] + perp[:, None, :] * c[:, :, None]
-        )
-    return np.stack(out, axis=1)
+    a = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * FOOTPRINT_ALONG  # (N, S)
+    c = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * FOOTPRINT_ACROSS
+    # Outward distance from the centre of each sample, for both fingers (sign -1, +1): (N, 2, S).
+    outward = half_open[:, None, None] + a[:, None, :]
+    signed = outward * SIDES[None, :, None]
+    return (
+        centres[:, None, None, :]
+        + signed[..., None] * dirs[:, None, None, :]
+        + c[:, None, :, None] * perp[:, None, None, :]
+    )
 
 
 def grasps_from_lines(
@@ -127,8 +145,13 @@ def grasps_from_lines(
     normals: NormalField,
     cone_rad: float,
     source_names: tuple[str, ...],
+    top_depth: FloatArray,
+    clearance_m: float,
 ) -> list[GraspRect]:
-    """Trim, collision-check and antipodal-check every line of the frame at once."""
+    """Trim, collision-check and antipodal-check every line of the frame at once.
+
+    ``top_depth`` (max label + 1,) holds each region's top depth [m] by label.
+    """
     n = len(lines.centres)
     if n == 0:
         return []
@@ -153,7 +176,9 @@ def grasps_from_lines(
     mid = (entry + exit_) / 2.0
     samples = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
     hit, _ = sample_pixels(labels, samples, 0)
-    clear = ~((hit != 0) & (hit != lines.labels[idx][:, None, None])).reshape(len(idx), -1).any(axis=1)
+    own_label = lines.labels[idx][:, None, None]
+    in_the_way = top_depth[hit] < top_depth[own_label] + clearance_m  # label 0 is +inf: free
+    clear = ~((hit != own_label) & in_the_way).reshape(len(idx), -1).any(axis=1)
     cos_cone = np.cos(cone_rad)
     antipodal = ((normals.at(entry) * -dirs).sum(axis=1) >= cos_cone) & (
         (normals.at(exit_) * dirs).sum(axis=1) >= cos_cone

@@ -64,7 +64,8 @@ def hull_patches(region: Region) -> list[tuple[float, float]]:
     hull_mask = np.zeros((h + 2 * pad, w + 2 * pad), np.uint8)
     cv2.fillConvexPoly(hull_mask, (region.hull - np.array([x - pad, y - pad])).astype(np.int32), 1)
     eroded = np.asarray(cv2.erode(hull_mask, KERNEL), dtype=bool)
-    patches = (eroded & ~np.pad(region.mask, pad)).astype(np.uint8)
+    padded = cv2.copyMakeBorder(region.mask.view(np.uint8), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+    patches = (eroded & (padded == 0)).astype(np.uint8)
     count, _, stats, centroids = cv2.connectedComponentsWithStats(patches, connectivity=8)
     return [
         (float(centroids[i][0]) + x - pad, float(centroids[i][1]) + y - pad)
@@ -73,11 +74,11 @@ def hull_patches(region: Region) -> list[tuple[float, float]]:
     ]
 
 
-def mip_grasps(region: Region, finger_width_px: float) -> list[GraspRect]:
-    """Algorithm 1 for one region."""
+def mip_grasps(region: Region, finger_width_px: float) -> tuple[list[GraspRect], bool]:
+    """Algorithm 1 for one region: its grasps, and whether the rectangular special case gave them."""
     box = _box(region)
     if is_rectangular(region, box):
-        return [rectangle_grasp(region, finger_width_px, box)]
+        return [rectangle_grasp(region, finger_width_px, box)], True
     centroids = hull_patches(region)
     out = []
     for a, b in itertools.combinations(centroids, 2):
@@ -97,4 +98,4 @@ def mip_grasps(region: Region, finger_width_px: float) -> list[GraspRect]:
                 region.label,
             )
         )
-    return out
+    return out, False

@@ -11,18 +11,20 @@ import time
 from collections.abc import Sequence
 from typing import Literal
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
 from drivers.base import RGBDFrame
 from drivers.params import StrictParams
-from perception.background import BackgroundModel, BackgroundParams, split_at_depth_steps
+from perception.background import BackgroundModel, BackgroundParams
 from perception.candidates import CandidateParams, frame_candidates
 from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
 from perception.scoring import GraspScorer, HeuristicScorer, RandomScorer, rank_order
+from perception.segmentation import SegmentationParams, edge_cut
 from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
 from perception.validation import validate
 
@@ -31,6 +33,7 @@ MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale b
 
 class PerceptionParams(StrictParams):
     background: BackgroundParams = BackgroundParams()
+    segmentation: SegmentationParams = SegmentationParams()
     candidates: CandidateParams = CandidateParams()
     gripper: GripperGeometry = GripperGeometry()
     scorer: Literal["heuristic", "random"] = "heuristic"
@@ -78,16 +81,14 @@ class GraspDetector:
             timings[name] = 1000 * (now - t0)
             t0 = now
 
-        depth = np.where(frame.depth > 0, frame.depth, np.nan).astype(np.float32)
+        depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
         if not np.isfinite(depth).any():
             return Detection([], [], [], "no valid depth in the frame", timings)
-        height = (self.background.depth - depth).astype(np.float32)
-        mask = split_at_depth_steps(
-            self.background.foreground(frame), depth, self.params.background.split_step_m
-        )
+        height = self.background.depth - depth
+        mask = self.background.foreground(frame)
         if self.roi is not None:
             mask &= self.roi
-        fraction = float(mask.mean())
+        fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
         if fraction > MAX_FOREGROUND_FRACTION:
             return Detection(
                 [],
@@ -97,7 +98,11 @@ class GraspDetector:
                 timings,
             )
         lap("background")
-        regions, labels = find_regions(mask, height, depth, self.params.background.min_region_px)
+        seg = self.params.segmentation
+        cut = edge_cut(mask, depth, frame.rgb, seg)
+        regions, labels = find_regions(
+            mask, height, depth, self.params.background.min_region_px, cut, seg.regrow_px
+        )
         lap("regions")
         if not regions:
             return Detection([], [], [], "no object regions", timings)

@@ -28,7 +28,8 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
     regions, _, _ = regions_of(with_shape(floor(), rect_mask((320, 240), (60, 30), 30.0), 0.03))
     (region,) = regions
     assert is_rectangular(region)
-    (grasp,) = mip_grasps(region, 10.0)
+    (grasp,), special_case = mip_grasps(region, 10.0)
+    assert special_case
     assert grasp.opening == pytest.approx(1.3 * 30, abs=2.0)
     # Closing across the short edge: the short side of a 60x30 box drawn at 30 degrees.
     assert abs(((grasp.angle - np.deg2rad(120.0)) + np.pi / 2) % np.pi - np.pi / 2) < np.deg2rad(3)
