@@ -26,6 +26,7 @@ from cell.commands import (
     cmd_monitor,
     cmd_report,
     cmd_run,
+    cmd_scenario,
 )
 from cell.config import CellConfig, load_config
 from cell.hardware import build_drivers, connected
@@ -368,6 +369,19 @@ def build_parser() -> argparse.ArgumentParser:
     diagram = sub.add_parser("diagram", help="write the controller's state machine (Graphviz dot)")
     diagram.add_argument("--out", type=Path, default=Path("docs/state_machine.dot"))
     diagram.set_defaults(func=cmd_diagram)
+
+    scenario = sub.add_parser(
+        "scenario", help="run a scenario suite on sim robots, scored with ground truth after the fact"
+    )
+    scenario.add_argument("suite", type=Path, help="e.g. configs/scenarios/clutter8.yaml")
+    scenario.add_argument(
+        "--robot", action="append", default=None, help="ur5 | baxter | yumi | all (repeatable; default ur5)"
+    )
+    scenario.add_argument("--scenes", type=int, default=None, help="first N seeds of the suite (default all)")
+    scenario.add_argument("--workers", type=int, default=None, help="scene processes (default: cores)")
+    scenario.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run")
+    scenario.add_argument("--json", action="store_true", help="the report as one JSON line on stdout")
+    scenario.set_defaults(func=cmd_scenario)
 
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")
     detect.add_argument("config", type=Path)

@@ -110,3 +110,46 @@ def cmd_bench_bus(args: argparse.Namespace) -> int:
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    import os
+    import sys
+
+    from rich.console import Console
+
+    from cell.scenario_report import plot_report, print_report
+    from cell.scenario_runner import run_suite
+    from cell.scenario_suite import load_suite
+
+    suite = load_suite(args.suite)
+    robots = list(suite.robots) if "all" in (args.robot or []) else (args.robot or ["ur5"])
+    # Progress goes to stderr, so --json leaves stdout to the JSON alone.
+    console = Console(stderr=True, highlight=False)
+
+    def on_scene(result: dict[str, Any], done: int, total: int) -> None:
+        attempts = result["attempts"]
+        ok = sum(a["success"] for a in attempts)
+        state = "cleared" if result["cleared"] else f"{result['left']} left"
+        console.print(
+            f"[{done:>3}/{total}] {result['robot']:<6} seed {result['seed']:>5}: "
+            f"{ok}/{len(attempts)} attempts ok, {result['placed']}/{result['objects']} placed, {state}"
+            + (f", fault: {result['fault']}" if result["fault"] else "")
+        )
+
+    workers = args.workers or os.cpu_count() or 1
+    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene)
+    plot_report(report, Path(report["folder"]) / "report.png")
+    if args.json:
+        brief = {
+            **{k: v for k, v in report.items() if k != "robots"},
+            "robots": {
+                robot: {k: v for k, v in row.items() if k != "scenes_detail"}
+                for robot, row in report["robots"].items()
+            },
+        }
+        print(json.dumps(brief))
+    else:
+        width = None if sys.stdout.isatty() else 170  # a file or pipe: room for every column
+        print_report(report, Console(file=sys.stdout, highlight=False, width=width))
+    return 0

@@ -39,10 +39,12 @@ class ObjectSpec:
     Attributes:
         name: Human-readable name, unique within a scene (``box_3``, ``duck_vhacd_1``...).
         object_class: Shape class (box, round, complex).
-        shape: ``box``, ``cylinder``, ``sphere`` or ``urdf``.
+        shape: ``box``, ``cylinder``, ``sphere``, ``urdf`` or ``mesh``.
         size: Primitive dimensions [m]: box full extents (x, y, z); cylinder (radius, length, 0);
-            sphere (radius, 0, 0); for ``urdf`` the target largest extent (scale is derived).
-        urdf: pybullet_data-relative URDF path for ``urdf`` shapes, else "".
+            sphere (radius, 0, 0); for ``urdf`` and ``mesh``: (target largest extent, widest
+            middle extent the gripper must span, 0) — the scale is derived at spawn.
+        asset: For ``urdf``: a pybullet_data-relative or absolute URDF path; for ``mesh``: an
+            OBJ or STL path; else "".
         rgba: Colour.
     """
 
@@ -50,7 +52,7 @@ class ObjectSpec:
     object_class: ObjectClass
     shape: str
     size: tuple[float, float, float]
-    urdf: str
+    asset: str
     rgba: tuple[float, float, float, float]
 
     @property
@@ -67,7 +69,8 @@ class ObjectSpec:
         return float(np.clip(volume * DENSITY_KG_M3, *MASS_RANGE_KG))
 
 
-def _colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
+def random_colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
+    """An opaque colour away from black and white."""
     r, g, b = rng.uniform(0.15, 0.95, size=3)
     return (float(r), float(g), float(b), 1.0)
 
@@ -93,13 +96,19 @@ def sample_object(
         long_side = rng.uniform(lo, hi)
         short_side = rng.uniform(min(lo, grip) * 0.7, min(grip, long_side))
         height = rng.uniform(0.02, min(0.06, long_side))
-        return ObjectSpec(f"box_{index}", "box", "box", (long_side, short_side, height), "", _colour(rng))
+        return ObjectSpec(
+            f"box_{index}", "box", "box", (long_side, short_side, height), "", random_colour(rng)
+        )
     if object_class == "round":
         radius = rng.uniform(0.35 * min(lo, grip), 0.5 * grip)
         if rng.random() < 0.25:
-            return ObjectSpec(f"sphere_{index}", "round", "sphere", (radius, 0.0, 0.0), "", _colour(rng))
+            return ObjectSpec(
+                f"sphere_{index}", "round", "sphere", (radius, 0.0, 0.0), "", random_colour(rng)
+            )
         length = rng.uniform(max(lo, 2.2 * radius), hi)
-        return ObjectSpec(f"cylinder_{index}", "round", "cylinder", (radius, length, 0.0), "", _colour(rng))
+        return ObjectSpec(
+            f"cylinder_{index}", "round", "cylinder", (radius, length, 0.0), "", random_colour(rng)
+        )
     if rng.random() < 0.4:
         urdf = NAMED_MESHES[int(rng.integers(len(NAMED_MESHES)))]
     else:
@@ -107,4 +116,4 @@ def sample_object(
         urdf = f"random_urdfs/{number:03d}/{number:03d}.urdf"
     stem = urdf.split("/")[-1].removesuffix(".urdf")
     target = rng.uniform(lo, hi)
-    return ObjectSpec(f"{stem}_{index}", "complex", "urdf", (target, grip, 0.0), urdf, _colour(rng))
+    return ObjectSpec(f"{stem}_{index}", "complex", "urdf", (target, grip, 0.0), urdf, random_colour(rng))

@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 
 from drivers.errors import DriverError
+from drivers.sim.object_set import draw_object
 from drivers.sim.objects import ObjectSpec, sample_object
 from drivers.sim.world import SceneParams, SimWorld
 from drivers.transforms import R_from_rpy, quat_xyzw_from_R
@@ -56,6 +57,8 @@ def _drop_point(world: SimWorld, rng: np.random.Generator, height: float) -> np.
 
 
 def _sample_specs(rng: np.random.Generator, scene: SceneParams, count: int) -> list[ObjectSpec]:
+    if scene.object_set:
+        return [draw_object(rng, scene.object_set, i, scene.max_grasp_width) for i in range(count)]
     classes = scene.classes
     picks = rng.integers(len(classes), size=count)
     return [
@@ -75,27 +78,46 @@ def _packed_specs(rng: np.random.Generator, scene: SceneParams, count: int) -> l
     return specs
 
 
-def _packed_poses(world: SimWorld, rng: np.random.Generator, specs: list[ObjectSpec]) -> list[np.ndarray]:
+def _packed_poses(
+    world: SimWorld, rng: np.random.Generator, specs: list[ObjectSpec], scene: SceneParams
+) -> list[np.ndarray]:
+    """A grid of cells, one box per cell, layer on layer.
+
+    The grid's pitch is a box plus the widest gap; each box sits within its cell so neighbouring
+    gaps fall in ``packed_gap_m``. With ``packed_layers`` the boxes are spread over that many
+    layers and each layer leaves random cells empty (holes), as in the thesis's heaps.
+    """
     b = world.pick_bin
     lx, ly, lz = specs[0].size
-    gap = 0.006
-    nx = int((b.inner_size[0] - gap) // (lx + gap))
-    ny = int((b.inner_size[1] - gap) // (ly + gap))
+    gap_lo, gap_hi = scene.packed_gap_m
+    nx = int((b.inner_size[0] - gap_hi) // (lx + gap_hi))
+    ny = int((b.inner_size[1] - gap_hi) // (ly + gap_hi))
     per_layer = nx * ny
-    if per_layer == 0 or len(specs) > 2 * per_layer:
+    layers = scene.packed_layers or max(1, -(-len(specs) // max(per_layer, 1)))
+    wanted = -(-len(specs) // layers)  # boxes per layer
+    if per_layer == 0 or wanted > per_layer or len(specs) > 2 * per_layer:
         raise DriverError(
             world.name,
-            f"{len(specs)} boxes of {lx:.3f} x {ly:.3f} m do not fit two layers of the pick bin",
+            f"{len(specs)} boxes of {lx:.3f} x {ly:.3f} m do not fit {layers} layer(s) of the pick bin",
         )
-    x0 = b.center[0] - (nx - 1) * (lx + gap) / 2
-    y0 = b.center[1] - (ny - 1) * (ly + gap) / 2
+    x0 = b.center[0] - (nx - 1) * (lx + gap_hi) / 2
+    y0 = b.center[1] - (ny - 1) * (ly + gap_hi) / 2
+    slack = (gap_hi - gap_lo) / 2 + gap_lo / 3
+    cells: list[tuple[int, int]] = []
+    for layer in range(layers):
+        chosen = (
+            range(per_layer)
+            if wanted == per_layer or not scene.packed_layers
+            else sorted(rng.choice(per_layer, size=wanted, replace=False))
+        )
+        cells.extend((layer, int(c)) for c in chosen)
     poses = []
     for i in range(len(specs)):
-        layer, cell = divmod(i, per_layer)
+        layer, cell = cells[i]
         ix, iy = divmod(cell, ny)
-        jitter = rng.uniform(-gap / 3, gap / 3, size=2)
+        jitter = rng.uniform(-slack, slack, size=2)
         z = b.floor_z + lz * (layer + 0.5) + 0.002 * (layer + 1)
-        poses.append(np.array([x0 + ix * (lx + gap) + jitter[0], y0 + iy * (ly + gap) + jitter[1], z]))
+        poses.append(np.array([x0 + ix * (lx + gap_hi) + jitter[0], y0 + iy * (ly + gap_hi) + jitter[1], z]))
     return poses
 
 
@@ -123,7 +145,7 @@ def generate_scene(
     world.rebuild()
     if kind == "packed":
         specs = _packed_specs(rng, scene, count)
-        for spec, xyz in zip(specs, _packed_poses(world, rng, specs), strict=True):
+        for spec, xyz in zip(specs, _packed_poses(world, rng, specs, scene), strict=True):
             yaw = rng.uniform(-0.05, 0.05)
             world.spawn(spec, xyz, quat_xyzw_from_R(R_from_rpy((0.0, 0.0, yaw))))
     else:

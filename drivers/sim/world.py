@@ -25,6 +25,7 @@ from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.ground_truth import GroundTruth
+from drivers.sim.object_set import ObjectEntry
 from drivers.sim.objects import OBJECT_CLASSES, ObjectClass, ObjectSpec
 
 log = logging.getLogger(__name__)
@@ -46,6 +47,15 @@ class SceneParams(StrictParams):
     settle_timeout_s: float = Field(6.0, gt=0.0, description="sim time allowed to come to rest [s]")
     box_size: tuple[float, float, float] = Field(
         (0.055, 0.04, 0.03), description="packed scenes: the similar boxes' extents [m]"
+    )
+    packed_gap_m: Vec2 = Field(
+        (0.006, 0.006), description="packed scenes: range of the gap between neighbouring boxes [m]"
+    )
+    packed_layers: int = Field(
+        0, ge=0, le=4, description="packed scenes: layers to spread the boxes over; 0 = as few as fit"
+    )
+    object_set: tuple[ObjectEntry, ...] = Field(
+        (), description="objects to draw from (drivers/sim/object_set.py); empty: the built-in classes"
     )
 
 
@@ -79,6 +89,25 @@ class _Mesh:
     centre_offset: np.ndarray
 
 
+CONTACT_CHECK_EVERY = 4  # physics steps between robot-contact checks (60 Hz at 240 Hz physics)
+
+
+class ContactWatch:
+    """Counts the robot's new contacts with static parts, per part, between two ``take`` calls."""
+
+    def __init__(self, resting: set[tuple[int, str]]) -> None:
+        self.resting = resting
+        self.counts: dict[str, int] = {}
+
+    def record(self, contacts: set[tuple[int, str]]) -> None:
+        for _, part in contacts - self.resting:
+            self.counts[part] = self.counts.get(part, 0) + 1
+
+    def take(self) -> dict[str, int]:
+        out, self.counts = self.counts, {}
+        return out
+
+
 class SimWorld(World):
     """PyBullet cell: table top at z = 0, a pick bin and a place bin on it."""
 
@@ -97,6 +126,8 @@ class SimWorld(World):
         self.bin_ids: list[list[int]] = []
         self._reset_hooks: list[Callable[[], None]] = []
         self._mesh_cache: dict[str, _Mesh] = {}
+        self._static_names: dict[int, str] = {}  # body id -> table | pick_bin | place_bin | obstacle
+        self._contact_watch: ContactWatch | None = None
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimWorld:
@@ -145,8 +176,13 @@ class SimWorld(World):
         tx, ty = self.layout.table_center
         self.table_id = self._static_box((tx, ty, -sz / 2), (sx / 2, sy / 2, sz / 2), (0.75, 0.68, 0.55, 1))
         self.bin_ids = [self._bin(self.layout.pick_bin), self._bin(self.layout.place_bin)]
+        self._static_names = {self.table_id: "table"}
+        for name, parts in zip(("pick_bin", "place_bin"), self.bin_ids, strict=True):
+            self._static_names.update(dict.fromkeys(parts, name))
         for box in self.layout.obstacles:
-            self._static_box(box.center, tuple(s / 2 for s in box.size), (0.3, 0.3, 0.3, 1))  # type: ignore[arg-type]
+            body = self._static_box(box.center, tuple(s / 2 for s in box.size), (0.3, 0.3, 0.3, 1))  # type: ignore[arg-type]
+            self._static_names[body] = "obstacle"
+        self._contact_watch = None
         for hook in self._reset_hooks:
             hook()
 
@@ -221,12 +257,33 @@ class SimWorld(World):
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
             self.steps += 1
+            if self._contact_watch is not None and self.steps % CONTACT_CHECK_EVERY == 0:
+                self._contact_watch.record(self._robot_static_contacts())
             if self.params.realtime:
                 if self._wall_start is None:
                     self._wall_start = time.perf_counter() - self.now
                 ahead = self.now - (time.perf_counter() - self._wall_start)
                 if ahead > 0:
                     time.sleep(ahead)
+
+    # --- ground truth: robot contacts --------------------------------------------------------
+
+    def _robot_static_contacts(self) -> set[tuple[int, str]]:
+        """(robot link, static part) pairs in contact after the last step."""
+        if self.robot_body < 0:
+            return set()
+        points = p.getContactPoints(bodyA=self.robot_body, physicsClientId=self.client)
+        return {(pt[3], self._static_names[pt[2]]) for pt in points if pt[2] in self._static_names}
+
+    def watch_robot_contacts(self) -> None:
+        """Start recording the robot's contacts with the table, bins and obstacles (ground truth,
+        for the scenario scorer). Contacts present now (a base resting on the table) are ignored."""
+        p.performCollisionDetection(physicsClientId=self.client)  # contacts now, without a step
+        self._contact_watch = ContactWatch(self._robot_static_contacts())
+
+    def take_robot_contacts(self) -> dict[str, int]:
+        """Static part -> physics checks in contact since the last call; {} when not watching."""
+        return self._contact_watch.take() if self._contact_watch is not None else {}
 
     def charge(self, seconds: float) -> None:
         """Let ``seconds`` [s] of compute pass on the sim clock while everything stands still.
@@ -246,8 +303,8 @@ class SimWorld(World):
     def spawn(self, spec: ObjectSpec, xyz: np.ndarray, quat_xyzw: np.ndarray) -> int:
         """Create ``spec`` at a pose; returns the body id."""
         c = self.client
-        if spec.shape == "urdf":
-            mesh = self._mesh(spec.urdf)
+        if spec.shape in ("urdf", "mesh"):
+            mesh = self._mesh(spec.shape, spec.asset)
             longest = float(mesh.extents.max())
             scale = spec.size[0] / longest
             middle = float(np.sort(mesh.extents)[1]) * scale
@@ -255,8 +312,11 @@ class SimWorld(World):
                 # With its middle extent within the opening, every resting pose shows the gripper
                 # at least one horizontal width it can span.
                 scale *= spec.size[1] / middle
-            body = int(p.loadURDF(spec.urdf, xyz, quat_xyzw, globalScaling=scale, physicsClientId=c))
-            p.changeVisualShape(body, -1, rgbaColor=spec.rgba, physicsClientId=c)
+            if spec.shape == "urdf":
+                body = int(p.loadURDF(spec.asset, xyz, quat_xyzw, globalScaling=scale, physicsClientId=c))
+                p.changeVisualShape(body, -1, rgbaColor=spec.rgba, physicsClientId=c)
+            else:
+                body = self._mesh_body(spec, scale, xyz, quat_xyzw, spec.mass)
         else:
             kwargs: dict[str, Any]
             if spec.shape == "box":
@@ -291,14 +351,36 @@ class SimWorld(World):
         p.removeBody(body_id, physicsClientId=self.client)
         self.scene_objects = [o for o in self.scene_objects if o.body_id != body_id]
 
-    def _mesh(self, urdf: str) -> _Mesh:
-        if urdf not in self._mesh_cache:
+    def _mesh_body(self, spec: ObjectSpec, scale: float, xyz: Any, quat_xyzw: Any, mass: float) -> int:
+        """A rigid body from a mesh file (collision: its convex hull, as PyBullet does for
+        dynamic meshes)."""
+        c = self.client
+        scales = [scale] * 3
+        col = p.createCollisionShape(p.GEOM_MESH, fileName=spec.asset, meshScale=scales, physicsClientId=c)
+        vis = p.createVisualShape(
+            p.GEOM_MESH, fileName=spec.asset, meshScale=scales, rgbaColor=spec.rgba, physicsClientId=c
+        )
+        if col < 0 or vis < 0:
+            raise DriverError(self.name, f"PyBullet could not load the mesh {spec.asset}")
+        return int(p.createMultiBody(mass, col, vis, xyz, quat_xyzw, physicsClientId=c))
+
+    def _mesh(self, shape: str, asset: str) -> _Mesh:
+        """Extents of an asset at scale 1, measured once by loading it out of the way."""
+        if asset not in self._mesh_cache:
             c = self.client
-            body = p.loadURDF(urdf, [0, 0, 5], physicsClientId=c)
+            away = [0.0, 0.0, 5.0]
+            try:
+                if shape == "urdf":
+                    body = p.loadURDF(asset, away, physicsClientId=c)
+                else:
+                    probe = ObjectSpec("probe", "complex", "mesh", (1.0, 1.0, 0.0), asset, (1, 1, 1, 1))
+                    body = self._mesh_body(probe, 1.0, away, [0, 0, 0, 1], 0.0)
+            except p.error as exc:
+                raise DriverError(self.name, f"PyBullet could not load {asset}: {exc}") from None
             lo, hi = (np.asarray(v) for v in p.getAABB(body, physicsClientId=c))
             p.removeBody(body, physicsClientId=c)
-            self._mesh_cache[urdf] = _Mesh(hi - lo, (hi + lo) / 2 - np.array([0, 0, 5]))
-        return self._mesh_cache[urdf]
+            self._mesh_cache[asset] = _Mesh(hi - lo, (hi + lo) / 2 - np.asarray(away))
+        return self._mesh_cache[asset]
 
     def object_speeds(self) -> np.ndarray:
         """(N,) linear and (N,) angular speeds of the scene's objects, stacked as (2, N)."""

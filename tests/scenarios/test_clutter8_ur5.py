@@ -1,0 +1,33 @@
+"""CI guard: a CI-sized subset of the clutter8 suite on the UR5, scored with ground truth.
+
+The full suites run by command (``cell scenario``, docs/scenarios.md); this keeps their figures
+from regressing. Scenes are deterministic from their seeds, so the measured figures below are
+exact for this code; the floors sit just under them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cell.scenario_runner import run_suite
+from cell.scenario_suite import load_suite
+from tests.conftest import REPO
+
+SCENES = 6  # seeds 1000-1005 of configs/scenarios/clutter8.yaml; ~40 s on 2 cores
+
+
+def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Path) -> None:
+    suite = load_suite(REPO / "configs" / "scenarios" / "clutter8.yaml")
+    report = run_suite(suite, ["ur5"], SCENES, workers=2, root=tmp_path)
+    row = report["robots"]["ur5"]
+    success, completion, declutter = row["success_rate"], row["completion_rate"], row["declutter_rate"]
+    print(
+        f"success {success['successes']}/{success['trials']}, completion {completion['successes']}/{SCENES}, "
+        f"declutter {declutter['successes']}/{declutter['trials']}, kinds {row['failure_kinds']}"
+    )
+    assert row["scenes"] == SCENES and row["faults"] == 0
+    # Measured (this commit): success 34/52 = 65.4 %, completion 1/6, declutter 34/48 = 70.8 %.
+    assert success["value"] >= 0.60
+    assert completion["successes"] >= 1
+    assert declutter["value"] >= 0.65
+    assert (tmp_path / report["folder"].split("/")[-1] / "report.json").is_file()
