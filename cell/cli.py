@@ -141,6 +141,55 @@ def cmd_detect(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from cell.doctor import examine, print_reports
+
+    config = load_config(args.config)
+    reports = asyncio.run(examine(config, args.timeout))
+    if args.json:
+        print(json.dumps([r.__dict__ for r in reports]))
+    else:
+        print_reports(config, reports, Console(highlight=False))
+    return 0 if all(r.ok for r in reports) else 1
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """Record frames of a config's camera; a sim cell records ``--empty`` frames of the empty bin,
+    then frames of the seeded scene (so a replay can calibrate and then perceive)."""
+    from drivers.real.replay import write_frame, write_manifest
+
+    config = load_config(args.config)
+    drivers = build_drivers(config)
+    out = Path(args.out)
+    if (out / "frames").exists():
+        raise ConfigError(out, "", "already holds a recording; choose an empty folder")
+
+    async def run() -> int:
+        async with connected(drivers):
+            count = 0
+            world = drivers.world
+            if world is not None:
+                from drivers.sim import SimWorld, generate_scene
+
+                assert isinstance(world, SimWorld)
+                world.rebuild()
+                for _ in range(args.empty):
+                    write_frame(out, count, await drivers.camera.capture())
+                    count += 1
+                generate_scene(world, args.seed, count=args.objects)
+            for _ in range(args.frames):
+                write_frame(out, count, await drivers.camera.capture())
+                count += 1
+            write_manifest(out, count, config.drivers["camera"].driver, str(config.path))
+            return count
+
+    count = asyncio.run(run())
+    print(f"{out}: {count} frames from {config.drivers['camera'].driver} (replay with driver: replay)")
+    return 0
+
+
 def cmd_bench_perception(args: argparse.Namespace) -> int:
     import cv2
 
@@ -369,6 +418,21 @@ def build_parser() -> argparse.ArgumentParser:
     diagram = sub.add_parser("diagram", help="write the controller's state machine (Graphviz dot)")
     diagram.add_argument("--out", type=Path, default=Path("docs/state_machine.dot"))
     diagram.set_defaults(func=cmd_diagram)
+
+    doctor = sub.add_parser("doctor", help="connect to every device of a config and report it; moves nothing")
+    doctor.add_argument("config", type=Path)
+    doctor.add_argument("--timeout", type=float, default=5.0, help="per device [s]")
+    doctor.add_argument("--json", action="store_true")
+    doctor.set_defaults(func=cmd_doctor)
+
+    record = sub.add_parser("record", help="record camera frames for the replay driver")
+    record.add_argument("config", type=Path)
+    record.add_argument("--frames", type=int, default=5)
+    record.add_argument("--out", type=Path, required=True)
+    record.add_argument("--seed", type=int, default=0, help="sim: the scene to record")
+    record.add_argument("--objects", type=int, default=None, help="sim: objects in the scene")
+    record.add_argument("--empty", type=int, default=3, help="sim: empty-bin frames first (for calibration)")
+    record.set_defaults(func=cmd_record)
 
     scenario = sub.add_parser(
         "scenario", help="run a scenario suite on sim robots, scored with ground truth after the fact"

@@ -141,6 +141,27 @@ def load_config(path: Path | str) -> CellConfig:
             continue
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
+    _check_robot_base(path, drivers)
     return CellConfig(
         path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller, top.bus
     )
+
+
+def _check_robot_base(path: Path, drivers: dict[str, DriverSection]) -> None:
+    """A camera calibrated against the robot base must place that base where the arm does.
+
+    Raises:
+        ConfigError: ``camera.robot_base`` differs from ``arm.base_xyz`` / ``arm.base_rpy``.
+    """
+    camera, arm = drivers.get("camera"), drivers.get("arm")
+    base = getattr(camera.params, "robot_base", None) if camera else None
+    if base is None or arm is None or not hasattr(arm.params, "base_xyz"):
+        return
+    arm_pose = (tuple(arm.params.base_xyz), tuple(arm.params.base_rpy))  # type: ignore[attr-defined]
+    if (tuple(base.xyz), tuple(base.rpy)) != arm_pose:
+        raise ConfigError(
+            path,
+            "camera.robot_base",
+            f"must equal the arm's base pose {list(arm_pose[0])} / {list(arm_pose[1])} "
+            f"(got {list(base.xyz)} / {list(base.rpy)}): the hand-eye result is relative to that base",
+        )

@@ -21,7 +21,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from cell.camera_view import pick_bin_roi, region_gone, split_transfer
+from cell.camera_view import CameraView, objects_gone, pick_bin_roi, region_gone, split_for_capture
 from cell.controller_params import ControllerParams
 from cell.hardware import CellDrivers
 from cell.journal import Journal
@@ -34,7 +34,7 @@ from motion.collision import CellCollisionModel, layout_boxes
 from motion.errors import MotionError
 from motion.execute import run_step
 from motion.kinematics import ArmKinematics
-from motion.plan import PickPlan, PlanParams, Step, plan_pick
+from motion.plan import PickPlan, PlanParams, plan_pick
 from motion.robots import robot_spec
 from motion.trajectory import joint_move
 from perception.background import BackgroundModel, make_background
@@ -55,6 +55,7 @@ PHASE_OF_STEP = {
     "transfer_out": "transfer",
     "release": "place",
     "retreat": "retreat",
+    "retreat_out": "retreat",
 }
 
 
@@ -99,6 +100,7 @@ class Controller:
         self.attempt_listeners: list[Callable[[AttemptRecord], Awaitable[None]]] = []
         self.background: BackgroundModel | None = None
         self.detector: GraspDetector | None = None
+        self.view: CameraView | None = None  # the pick bin as the camera sees it, from calibration
         self._pause = asyncio.Event()
         self._stop_requested = False
         self._task: asyncio.Task[Any] | None = None
@@ -178,6 +180,7 @@ class Controller:
         self.background = make_background(frames, self.perception.background)
         self.detector = GraspDetector(self.perception, self.background)
         self.detector.roi = pick_bin_roi(self.layout, frames[0])
+        self.view = CameraView.of(self.layout, frames[0])
         self.journal.write("calibrated", frames=len(frames), t=self.now())
         await self.model.calibrated()  # type: ignore[attr-defined]
 
@@ -391,15 +394,17 @@ class Controller:
         t_job = 0.0
         held_after_close = held_after_lift = held_before_release = False
         t_motion = 0.0
-        steps = self._split_transfer(plan.steps) if self.params.concurrency else list(plan.steps)
+        steps, capture_at = list(plan.steps), None
+        if self.params.concurrency and self.view is not None:
+            steps, capture_at = split_for_capture(plan.steps, self.kin, self.view, self.params.arm_radius_m)
         for step in steps:
             phase = PHASE_OF_STEP[step.name]
             if not self.state.endswith(phase):
                 await getattr(self.model, f"enter_{phase}")()
             if step.name == "release":
                 held_before_release = await self._holding()
-            if self.params.concurrency and next_job is None and step.name in ("transfer_out", "release"):
-                # The object has left the camera's view: capture now, perceive while the arm goes on.
+            if next_job is None and step.name == capture_at:
+                # The arm has left the camera's view: capture now, perceive while the arm goes on.
                 frame = await self._capture()
                 t_job = self.now()
                 next_job = asyncio.ensure_future(self._perceive_timed(frame, avoid, record))
@@ -444,22 +449,21 @@ class Controller:
         else:
             following, wait = await self._next_frame(avoid)
         removed = self._region_gone(grasp, following)
-        lost = len(perceived.detection.regions) - len(following.detection.regions)
+        lost = objects_gone(
+            perceived.detection, following.detection, grasp.rect.region, following.frame.depth.shape
+        )
         if not held_before_release:
             record.failure, record.detail = FailureKind.SLIP, "dropped during transfer"
         elif not removed:
             record.failure, record.detail = FailureKind.NOT_REMOVED, "the grasped region is still in the bin"
         elif lost >= 2:
             record.failure = FailureKind.MULTIPLE_OBJECTS
-            record.detail = f"{lost} regions left the bin at once"
+            record.detail = f"{lost} objects left the bin at once"
         else:
             record.success = True
         if not record.success:
             avoid.append(grasp)
         return following, wait
-
-    def _split_transfer(self, steps: list[Step]) -> list[Step]:
-        return split_transfer(steps, self.kin, self.layout, self.params.view_margin_m)
 
     async def _perceive_timed(
         self, frame: RGBDFrame, avoid: list[GraspPose], record: AttemptRecord

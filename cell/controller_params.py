@@ -16,7 +16,7 @@ class ControllerParams(StrictParams):
     camera_frame_s: float = Field(1 / 30, ge=0.0, description="charged per capture (Kinect frame period)")
     removal_margin_m: float = Field(0.01, gt=0.0, description="region gone: this far below its height")
     grip_force_n: float = Field(40.0, gt=0.0)
-    view_margin_m: float = Field(
-        0.15, ge=0.0, description="TCP this far outside the pick bin counts as out of the camera's view [m]"
+    arm_radius_m: float = Field(
+        0.06, ge=0.0, description="arm links as balls of this radius when testing the camera's view [m]"
     )
     min_region_px_cleared: int = Field(30, ge=1, description="smaller leftovers do not count as objects [px]")

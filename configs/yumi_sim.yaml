@@ -67,4 +67,4 @@ motion:
   place_height_m: 0.12
 
 controller:
-  view_margin_m: 0.30               # YuMi's links stay over the bin longer: capture later
+  arm_radius_m: 0.08                # YuMi's links are thick for its size

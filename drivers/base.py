@@ -208,6 +208,9 @@ class Driver(ABC):
 
     kind: ClassVar[str]
     Params: ClassVar[type[BaseModel]]
+    # Optional vendor libraries (drivers.vendor.VendorModule); the registry refuses a config that
+    # names this driver while one is missing, and says which extra installs it.
+    vendor_modules: ClassVar[tuple[Any, ...]] = ()
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: Any) -> Self:
@@ -217,6 +220,8 @@ class Driver(ABC):
     def __init__(self, name: str) -> None:
         self.name = name
         self._ready = False
+        # Set by ``cell doctor``: connect and report, but move nothing (e.g. no gripper activation).
+        self.probe = False
 
     @property
     def ready(self) -> bool:
@@ -246,6 +251,13 @@ class Driver(ABC):
         self._ready = False
         await self._disconnect()
         log.info("%s: %s driver shut down", self.name, self.kind)
+
+    async def describe(self) -> dict[str, str]:
+        """What ``cell doctor`` shows of a connected device (host, port, firmware, serial...).
+
+        Must not move anything. The default names the driver class only.
+        """
+        return {"driver": type(self).__name__}
 
     def _require_ready(self, operation: str) -> None:
         if not self._ready:
@@ -300,6 +312,15 @@ class Arm(Driver):
     @abstractmethod
     def protective_stop(self) -> bool:
         """True while the robot refuses motion after stopping itself."""
+
+    async def recover(self) -> None:
+        """Clear a protective stop once it is safe to (an operator's decision), then re-read the
+        joints: any trajectory planned before the stop is stale and will be refused.
+
+        Raises:
+            DriverError: The device refuses, or this driver cannot recover remotely.
+        """
+        raise DriverError(self.name, "this arm cannot clear a protective stop remotely; use its pendant")
 
 
 class Gripper(Driver):

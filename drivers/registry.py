@@ -21,6 +21,7 @@ from drivers.base import Driver, World
 from drivers.errors import ConfigError
 from drivers.layout import CellLayout
 from drivers.params import join_key, validate_params
+from drivers.vendor import missing
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +83,14 @@ def driver_class(name: str, kind: str, file: Path | str | None, key: str) -> Dri
     if cls.kind != kind:
         raise ConfigError(
             file, join_key(key, "driver"), f"driver {name!r} is a {cls.kind} driver, not a {kind}"
+        )
+    absent = missing(getattr(cls, "vendor_modules", ()))
+    if absent:
+        raise ConfigError(
+            file,
+            join_key(key, "driver"),
+            f"driver {name!r} needs the Python module {absent[0].module!r}, which is not installed: "
+            f"{absent[0].hint}",
         )
     return cls
 

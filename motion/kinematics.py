@@ -58,6 +58,14 @@ class ArmKinematics:
         pin.framesForwardKinematics(self.model, self.data, self.to_model(q))
         return self.T_world_base @ self.data.oMf[self.tcp].homogeneous
 
+    def joint_positions(self, q: FloatArray) -> FloatArray:
+        """(n_joints + 1, 3) world positions of every joint origin and the TCP at ``q`` [m]."""
+        pin.framesForwardKinematics(self.model, self.data, self.to_model(q))
+        points = [self.data.oMi[j].translation for j in range(1, self.model.njoints)]
+        points.append(self.data.oMf[self.tcp].translation)
+        base = np.asarray(points, dtype=float)
+        return base @ self.T_world_base[:3, :3].T + self.T_world_base[:3, 3]
+
     def fk_se3(self, q: FloatArray) -> pin.SE3:
         """Base-frame TCP pose as a Pinocchio SE3 (for the IK's error)."""
         pin.framesForwardKinematics(self.model, self.data, self.to_model(q))

@@ -20,6 +20,9 @@ FloatArray = npt.NDArray[np.float64]
 LIMIT_TOLERANCE = 1e-6
 
 
+JERK_RETRY_SCALE = 0.999
+
+
 def _check_positions(
     name: str, joints: tuple[str, ...], lo: FloatArray, hi: FloatArray, limits: JointLimits
 ) -> None:
@@ -59,7 +62,18 @@ def joint_move(
     inp.max_acceleration = list(limits.acceleration * speed_scale)
     inp.max_jerk = list(limits.jerk * speed_scale)
     trajectory = ruckig.Trajectory(n)
-    result = ruckig.Ruckig(n).calculate(inp, trajectory)
+    try:
+        result = ruckig.Ruckig(n).calculate(inp, trajectory)
+    except ruckig.RuckigError:
+        # Ruckig's step 1 fails numerically when a displacement sits exactly on the boundary
+        # between two profile types (e.g. 0.1 rad at a = 5, j = 50: d = 2 a^3 / j^2); a jerk
+        # limit 0.1 % lower moves it off the boundary (pantor/ruckig#90).
+        inp.max_jerk = list(limits.jerk * speed_scale * JERK_RETRY_SCALE)
+        trajectory = ruckig.Trajectory(n)
+        try:
+            result = ruckig.Ruckig(n).calculate(inp, trajectory)
+        except ruckig.RuckigError as exc:
+            raise MotionError(f"segment {name!r}: Ruckig failed: {str(exc).splitlines()[1:2]}") from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise MotionError(f"segment {name!r}: Ruckig failed ({result})")
     extrema = trajectory.position_extrema

@@ -156,6 +156,10 @@ class SimArm(Arm):
         self._hold(q)
         self._protective = False
 
+    async def recover(self) -> None:
+        self._require_ready("recover")
+        self.clear_protective_stop()
+
     async def execute(self, trajectory: JointTrajectory) -> ExecutionResult:
         """Follow ``trajectory``; refuses while in protective stop; cancel = controlled stop."""
         self._require_ready("execute")

@@ -55,3 +55,14 @@ def test_move_that_would_overshoot_a_position_limit_is_refused() -> None:
         )
     assert info.value.quantity == "position"
     assert info.value.value > info.value.limit
+
+
+def test_a_displacement_on_ruckigs_profile_boundary_still_plans() -> None:
+    """0.1 rad at a = 5 rad/s^2, j = 50 rad/s^3 is exactly 2 a^3 / j^2, where Ruckig's step 1
+    fails numerically from some start positions (pantor/ruckig#90); the move must still plan."""
+    spec = robot_spec("ur5")
+    start = np.array(spec.observe)
+    goal = start + np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    move = joint_move(start, goal, spec.limits, spec.arm_joints, 0.008)
+    np.testing.assert_allclose(move.positions[-1], goal, atol=1e-6)
+    assert move.duration == pytest.approx(0.4, abs=0.01)
