@@ -12,6 +12,10 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
+import numpy.typing as npt
+
+from drivers.base import ArmModel
 from motion.errors import MotionError
 from motion.robots import GripperSpec, RobotSpec
 
@@ -129,3 +133,8 @@ def compose_urdf(spec: RobotSpec) -> Path:
         tmp.write_text('<?xml version="1.0"?>\n' + text, encoding="utf-8")
         tmp.replace(out)  # atomic: parallel scenario workers may race here
     return out
+
+
+def arm_model(spec: RobotSpec, T_world_base: npt.NDArray[np.float64]) -> ArmModel:
+    """The :class:`ArmModel` every arm driver of ``spec`` reports: composed URDF, joints, TCP."""
+    return ArmModel(str(compose_urdf(spec)), spec.arm_joints, TCP_FRAME, spec.limits, T_world_base, spec.name)

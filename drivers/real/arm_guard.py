@@ -17,9 +17,13 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from drivers.base import JointLimits, JointTrajectory
+from drivers.base import Arm, ArmModel, JointLimits, JointState, JointTrajectory
 from drivers.errors import DriverError
 from drivers.params import StrictParams
+from drivers.transforms import T_from_xyz_rpy
+from motion.kinematics import ArmKinematics
+from motion.robots import RobotSpec
+from motion.urdf import arm_model
 
 FloatArray = npt.NDArray[np.float64]
 Vec3 = tuple[float, float, float]
@@ -86,6 +90,59 @@ def check_workspace(
                 f"refused: the TCP would reach {np.round(xyz, 3).tolist()} m at "
                 f"t = {trajectory.times[i]:.2f} s, outside the workspace {box.min_xyz} - {box.max_xyz}",
             )
+
+
+class GuardedArmParams(StrictParams):
+    """What every real arm shares: where its base is, how close a trajectory must start, and the
+    box its TCP must stay in."""
+
+    base_xyz: Vec3 = (0.0, 0.0, 0.0)
+    base_rpy: Vec3 = (0.0, 0.0, 0.0)
+    start_tolerance_rad: float = Field(0.01, gt=0.0, le=0.1)
+    workspace: WorkspaceBox = WorkspaceBox(min_xyz=(-0.9, -0.9, 0.0), max_xyz=(0.9, 0.9, 1.0))
+
+
+class GuardedArm(Arm):
+    """Base of the real arms: the robot model, and the checks every move passes first."""
+
+    def __init__(self, name: str, spec: RobotSpec, params: GuardedArmParams) -> None:
+        super().__init__(name)
+        self.spec = spec
+        self.guard = params
+        self.T_world_base = T_from_xyz_rpy(params.base_xyz, params.base_rpy)
+        self._model: ArmModel | None = None
+        self._kin: ArmKinematics | None = None
+
+    @property
+    def model(self) -> ArmModel:
+        if self._model is None:
+            self._model = arm_model(self.spec, self.T_world_base)
+        return self._model
+
+    def tcp_pose(self, q: FloatArray) -> FloatArray:
+        """(4, 4) world pose of the TCP at joints ``q``."""
+        if self._kin is None:
+            self._kin = ArmKinematics(self.spec, self.T_world_base)
+        return self._kin.fk(q)
+
+    async def checked_start(self, trajectory: JointTrajectory) -> JointState:
+        """Every rule before a move (module docstring); returns the actual state it starts from.
+
+        Raises:
+            DriverError: In protective stop, wrong joints, start mismatch, limits or workspace.
+        """
+        self._require_ready("execute")
+        if self.protective_stop:
+            raise DriverError(self.name, "in protective stop: recover() before moving")
+        if trajectory.joint_names != self.spec.arm_joints:
+            raise DriverError(
+                self.name, f"trajectory joints {trajectory.joint_names} are not {self.spec.arm_joints}"
+            )
+        start = await self.joint_state()
+        check_start(self.name, start.position, trajectory, self.guard.start_tolerance_rad)
+        check_limits(self.name, trajectory, self.spec.limits)
+        check_workspace(self.name, trajectory, self.tcp_pose, self.guard.workspace)
+        return start
 
 
 class SerialWorker:

@@ -29,8 +29,6 @@ import numpy.typing as npt
 from pydantic import Field
 
 from drivers.base import (
-    Arm,
-    ArmModel,
     ExecutionOutcome,
     ExecutionResult,
     JointState,
@@ -38,13 +36,10 @@ from drivers.base import (
 )
 from drivers.errors import DriverError
 from drivers.params import StrictParams
-from drivers.real.arm_guard import SerialWorker, WorkspaceBox, check_limits, check_start, check_workspace
+from drivers.real.arm_guard import GuardedArm, GuardedArmParams, SerialWorker
 from drivers.registry import DriverContext
-from drivers.transforms import T_from_xyz_rpy
 from drivers.vendor import VendorModule
-from motion.kinematics import ArmKinematics
-from motion.robots import RobotSpec, robot_spec
-from motion.urdf import TCP_FRAME, compose_urdf
+from motion.robots import robot_spec
 
 log = logging.getLogger(__name__)
 FloatArray = npt.NDArray[np.float64]
@@ -57,35 +52,27 @@ DASHBOARD = VendorModule("dashboard_client", "ur")
 RTDE_PORT, DASHBOARD_PORT = 30004, 29999
 
 
-class UrArmParams(StrictParams):
+class UrArmParams(GuardedArmParams):
     host: str = Field(description="robot controller IP or host name")
     robot: Literal["ur5"] = "ur5"
-    base_xyz: Vec3 = (0.0, 0.0, 0.0)
-    base_rpy: Vec3 = (0.0, 0.0, 0.0)
     control_rate_hz: float = Field(500.0, ge=10.0, le=500.0, description="servoJ rate: e-series 500, CB3 125")
     speed_scaling: float = Field(0.1, gt=0.0, le=1.0, description="speed slider set on first connection")
-    start_tolerance_rad: float = Field(0.01, gt=0.0, le=0.1)
     servo_lookahead_s: float = Field(0.1, ge=0.03, le=0.2)
     servo_gain: float = Field(300.0, ge=100.0, le=2000.0)
     watchdog_hz: float = Field(10.0, gt=0.0, description="the robot stops if the stream stalls this long")
     stop_deceleration: float = Field(4.0, gt=0.0, description="servoStop deceleration [rad/s^2]")
     unlock_delay_s: float = Field(5.0, ge=0.0, description="UR refuses to unlock a protective stop sooner")
-    workspace: WorkspaceBox = WorkspaceBox(min_xyz=(-0.9, -0.9, 0.0), max_xyz=(0.9, 0.9, 1.0))
 
 
-class UrArm(Arm):
+class UrArm(GuardedArm):
     """A UR arm streamed with servoJ through ur_rtde."""
 
     Params: ClassVar[type[StrictParams]] = UrArmParams
     vendor_modules: ClassVar[tuple[VendorModule, ...]] = (RTDE_CONTROL, RTDE_RECEIVE, RTDE_IO, DASHBOARD)
 
     def __init__(self, name: str, params: UrArmParams) -> None:
-        super().__init__(name)
+        super().__init__(name, robot_spec(params.robot), params)
         self.params = params
-        self.spec: RobotSpec = robot_spec(params.robot)
-        self.T_world_base = T_from_xyz_rpy(params.base_xyz, params.base_rpy)
-        self._model: ArmModel | None = None
-        self._kin: ArmKinematics | None = None
         self._worker: SerialWorker | None = None
         self._control: Any = None
         self._receive: Any = None
@@ -99,24 +86,6 @@ class UrArm(Arm):
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> UrArm:
         return cls(name, params)
-
-    @property
-    def model(self) -> ArmModel:
-        if self._model is None:
-            self._model = ArmModel(
-                str(compose_urdf(self.spec)),
-                self.spec.arm_joints,
-                TCP_FRAME,
-                self.spec.limits,
-                self.T_world_base,
-                self.spec.name,
-            )
-        return self._model
-
-    def _fk(self, q: FloatArray) -> FloatArray:
-        if self._kin is None:
-            self._kin = ArmKinematics(self.spec, self.T_world_base)
-        return self._kin.fk(q)
 
     # --- lifecycle -------------------------------------------------------------------------
 
@@ -213,17 +182,7 @@ class UrArm(Arm):
 
     async def execute(self, trajectory: JointTrajectory) -> ExecutionResult:
         """Stream ``trajectory`` with servoJ; cancelling the task stops the arm."""
-        self._require_ready("execute")
-        if self._protective:
-            raise DriverError(self.name, "in protective stop: recover() before moving")
-        if trajectory.joint_names != self.spec.arm_joints:
-            raise DriverError(
-                self.name, f"trajectory joints {trajectory.joint_names} are not {self.spec.arm_joints}"
-            )
-        start = await self.joint_state()
-        check_start(self.name, start.position, trajectory, self.params.start_tolerance_rad)
-        check_limits(self.name, trajectory, self.spec.limits)
-        check_workspace(self.name, trajectory, self._fk, self.params.workspace)
+        await self.checked_start(trajectory)
         self._stop.clear()
         t0 = time.monotonic()
         assert self._worker is not None

@@ -31,8 +31,6 @@ import numpy.typing as npt
 from pydantic import Field
 
 from drivers.base import (
-    Arm,
-    ArmModel,
     ExecutionOutcome,
     ExecutionResult,
     Gripper,
@@ -42,13 +40,10 @@ from drivers.base import (
 )
 from drivers.errors import DriverError
 from drivers.params import StrictParams
-from drivers.real.arm_guard import SerialWorker, WorkspaceBox, check_limits, check_start, check_workspace
+from drivers.real.arm_guard import GuardedArm, GuardedArmParams, SerialWorker, WorkspaceBox
 from drivers.registry import DriverContext
-from drivers.transforms import T_from_xyz_rpy
 from drivers.vendor import VendorModule
-from motion.kinematics import ArmKinematics
-from motion.robots import RobotSpec, robot_spec
-from motion.urdf import TCP_FRAME, compose_urdf
+from motion.robots import robot_spec
 
 log = logging.getLogger(__name__)
 FloatArray = npt.NDArray[np.float64]
@@ -86,33 +81,26 @@ class RwsParams(StrictParams):
         return rws.RWS(f"{scheme}://{self.host}:{self.rws_port}", self.username, self.password)
 
 
-class YumiArmParams(RwsParams):
+class YumiArmParams(RwsParams, GuardedArmParams):
     side: Literal["right"] = "right"
     egm_port: int = Field(6511, ge=1, le=65535, description="UDP port the EGM device of ROB_R sends to")
     task: str = "T_ROB_R"
-    base_xyz: Vec3 = (0.0, 0.0, 0.0)
-    base_rpy: Vec3 = (0.0, 0.0, 0.0)
     speed_scaling: float = Field(0.1, gt=0.0, le=1.0, description="trajectories are slowed by this factor")
-    start_tolerance_rad: float = Field(0.01, gt=0.0, le=0.1)
     settle_tolerance_rad: float = Field(0.01, gt=0.0, description="done when every joint is this close")
     settle_timeout_s: float = Field(1.0, gt=0.0)
     feedback_timeout_s: float = Field(0.5, gt=0.0, description="no EGM message this long = link lost")
     workspace: WorkspaceBox = WorkspaceBox(min_xyz=(-0.2, -0.7, 0.0), max_xyz=(0.8, 0.7, 0.9))
 
 
-class YumiArm(Arm):
+class YumiArm(GuardedArm):
     """YuMi's right arm streamed over EGM."""
 
     Params: ClassVar[type[StrictParams]] = YumiArmParams
     vendor_modules: ClassVar[tuple[VendorModule, ...]] = (ABB_EGM, ABB_RWS)
 
     def __init__(self, name: str, params: YumiArmParams) -> None:
-        super().__init__(name)
+        super().__init__(name, robot_spec("yumi"), params)
         self.params = params
-        self.spec: RobotSpec = robot_spec("yumi")
-        self.T_world_base = T_from_xyz_rpy(params.base_xyz, params.base_rpy)
-        self._model: ArmModel | None = None
-        self._kin: ArmKinematics | None = None
         self._egm: Any = None
         self._rws: Any = None
         self._rws_worker: SerialWorker | None = None
@@ -132,24 +120,6 @@ class YumiArm(Arm):
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> YumiArm:
         return cls(name, params)
-
-    @property
-    def model(self) -> ArmModel:
-        if self._model is None:
-            self._model = ArmModel(
-                str(compose_urdf(self.spec)),
-                self.spec.arm_joints,
-                TCP_FRAME,
-                self.spec.limits,
-                self.T_world_base,
-                "yumi",
-            )
-        return self._model
-
-    def _fk(self, q: FloatArray) -> FloatArray:
-        if self._kin is None:
-            self._kin = ArmKinematics(self.spec, self.T_world_base)
-        return self._kin.fk(q)
 
     # --- EGM thread ------------------------------------------------------------------------
 
@@ -269,17 +239,7 @@ class YumiArm(Arm):
     # --- motion ----------------------------------------------------------------------------
 
     async def execute(self, trajectory: JointTrajectory) -> ExecutionResult:
-        self._require_ready("execute")
-        if self._protective:
-            raise DriverError(self.name, "stopped (motors off or RAPID stopped): recover() before moving")
-        if trajectory.joint_names != self.spec.arm_joints:
-            raise DriverError(
-                self.name, f"trajectory joints {trajectory.joint_names} are not {self.spec.arm_joints}"
-            )
-        start = await self.joint_state()
-        check_start(self.name, start.position, trajectory, self.params.start_tolerance_rad)
-        check_limits(self.name, trajectory, self.spec.limits)
-        check_workspace(self.name, trajectory, self._fk, self.params.workspace)
+        await self.checked_start(trajectory)
         t0 = time.monotonic()
         stretch = 1.0 / self.params.speed_scaling
         with self._lock:

@@ -31,7 +31,7 @@ from drivers.sim.world import SimWorld, sim_world_of
 from drivers.transforms import T_from_xyz_rpy, quat_xyzw_from_R
 from motion.robots import RobotSpec, robot_spec
 from motion.trajectory import joint_move
-from motion.urdf import TCP_FRAME, compose_urdf
+from motion.urdf import arm_model
 
 log = logging.getLogger(__name__)
 
@@ -74,14 +74,7 @@ class SimArm(Arm):
     @property
     def model(self) -> ArmModel:
         if self._model is None:
-            self._model = ArmModel(
-                str(compose_urdf(self.spec)),
-                self.spec.arm_joints,
-                TCP_FRAME,
-                self.spec.limits,
-                self.T_world_base,
-                self.spec.name,
-            )
+            self._model = arm_model(self.spec, self.T_world_base)
         return self._model
 
     async def _connect(self) -> None:

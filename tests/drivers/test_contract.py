@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cell.config import load_config
-from cell.hardware import build_drivers, connected
+from cell.hardware import build_drivers
 from drivers.base import Arm, Camera, Driver, ExecutionOutcome, Gripper, RGBDFrame
 from drivers.errors import DriverError
 from drivers.real.azure_kinect import AzureKinectCamera, AzureKinectParams
@@ -35,11 +35,26 @@ Factory = Callable[[pytest.MonkeyPatch, Path], contextlib.AbstractAsyncContextMa
 HAND_EYE = {"hand_eye": {"xyz": [0.45, -0.25, 0.8], "rpy": [np.pi, 0.0, -np.pi / 2]}}
 
 
+SIM_NEEDS = {"camera": ("world",), "arm": ("world",), "gripper": ("world", "arm")}
+
+
 @contextlib.asynccontextmanager
-async def sim(kind: str) -> AsyncIterator[Driver]:
+async def sim_part(kind: str) -> AsyncIterator[Driver]:
+    """The sim cell's ``kind`` driver, not set up; the drivers it attaches to are."""
     drivers = build_drivers(load_config(UR5_SIM))
-    async with connected(drivers):
-        yield getattr(drivers, kind)
+    needs = [
+        d
+        for d in drivers.all()
+        if d.kind in {"camera": ("world",), "arm": ("world",), "gripper": ("world", "arm")}[kind]
+    ]
+    for driver in needs:
+        await driver.setup()
+    try:
+        async with unset(getattr(drivers, kind)) as part:
+            yield part
+    finally:
+        for driver in reversed(needs):
+            await driver.shutdown()
 
 
 @contextlib.asynccontextmanager
@@ -52,21 +67,6 @@ async def unset(driver: Driver) -> AsyncIterator[Driver]:
 
 
 # --- cameras ---------------------------------------------------------------------------------
-
-
-def _sim_camera(mp: pytest.MonkeyPatch, tmp: Path) -> contextlib.AbstractAsyncContextManager[Any]:
-    @contextlib.asynccontextmanager
-    async def made() -> AsyncIterator[Driver]:
-        drivers = build_drivers(load_config(UR5_SIM))
-        assert drivers.world is not None
-        await drivers.world.setup()
-        try:
-            yield drivers.camera
-        finally:
-            await drivers.camera.shutdown()
-            await drivers.world.shutdown()
-
-    return made()
 
 
 def _realsense(mp: pytest.MonkeyPatch, tmp: Path) -> contextlib.AbstractAsyncContextManager[Any]:
@@ -97,7 +97,7 @@ def _replay(mp: pytest.MonkeyPatch, tmp: Path) -> contextlib.AbstractAsyncContex
 
 
 CAMERAS: dict[str, Factory] = {
-    "sim_kinect": _sim_camera,
+    "sim_kinect": lambda mp, tmp: sim_part("camera"),
     "realsense": _realsense,
     "azure_kinect": _azure,
     "replay": _replay,
@@ -160,20 +160,8 @@ def _yumi(mp: pytest.MonkeyPatch, tmp: Path) -> contextlib.AbstractAsyncContextM
     return made()
 
 
-@contextlib.asynccontextmanager
-async def _sim_arm_unset() -> AsyncIterator[Driver]:
-    drivers = build_drivers(load_config(UR5_SIM))
-    assert drivers.world is not None and drivers.arm is not None
-    await drivers.world.setup()
-    try:
-        async with unset(drivers.arm) as a:
-            yield a
-    finally:
-        await drivers.world.shutdown()
-
-
 ARMS: dict[str, Factory] = {
-    "sim_arm": lambda mp, tmp: _sim_arm_unset(),
+    "sim_arm": lambda mp, tmp: sim_part("arm"),
     "ur_rtde": _ur,
     "yumi_egm": _yumi,
 }
@@ -227,22 +215,8 @@ def _smartgripper(mp: pytest.MonkeyPatch, tmp: Path) -> contextlib.AbstractAsync
     return unset(YumiGripper("grip", YumiGripperParams(host="127.0.0.1", poll_s=0.001)))
 
 
-@contextlib.asynccontextmanager
-async def _sim_gripper_unset() -> AsyncIterator[Driver]:
-    drivers = build_drivers(load_config(UR5_SIM))
-    assert drivers.world is not None and drivers.arm is not None and drivers.gripper is not None
-    await drivers.world.setup()
-    await drivers.arm.setup()
-    try:
-        async with unset(drivers.gripper) as g:
-            yield g
-    finally:
-        await drivers.arm.shutdown()
-        await drivers.world.shutdown()
-
-
 GRIPPERS: dict[str, Factory] = {
-    "sim_gripper": lambda mp, tmp: _sim_gripper_unset(),
+    "sim_gripper": lambda mp, tmp: sim_part("gripper"),
     "robotiq_urcap": _robotiq,
     "yumi_smartgripper": _smartgripper,
 }
