@@ -190,6 +190,71 @@ def cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from drivers.sim.grasp_dataset import DatasetConfig, generate
+    from motion.robots import robot_spec
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    dataset = DatasetConfig(
+        scenes={"train": args.train, "val": args.val, "test": args.test},
+        per_scene=args.per_scene,
+        grip_force_n=config.controller.grip_force_n,
+        seed=args.seed,
+    )
+    arm = config.drivers.get("arm")
+    gripper = robot_spec(getattr(arm.params, "robot", "ur5") if arm else "ur5").gripper
+
+    async def run() -> dict[str, Any]:
+        await world.setup()
+        await drivers.camera.setup()
+        try:
+            with Progress() as bar:
+                tasks = {k: bar.add_task(f"{k} scenes", total=n) for k, n in dataset.scenes.items()}
+                return await generate(
+                    world,
+                    drivers.camera,
+                    gripper,
+                    config.perception,
+                    dataset,
+                    Path(args.out),
+                    lambda split, done, total: bar.update(tasks[split], completed=done),
+                )
+        finally:
+            await drivers.camera.shutdown()
+            await world.shutdown()
+
+    summary = asyncio.run(run())
+    for split, row in summary["splits"].items():
+        print(
+            f"{split}: {row['samples']} trials from {row['scenes']} scenes, {row['positive_rate']:.2f} held"
+        )
+    print(f"dataset in {args.out} (train the scorer with: cell train --data {args.out})")
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from perception.train import train
+
+    with Progress() as bar:
+        task = bar.add_task("epochs", total=args.epochs)
+
+        def on_epoch(epoch: int, row: dict[str, float]) -> None:
+            bar.update(task, completed=epoch, description=f"epoch {epoch}: val {row['val_acc']:.3f}")
+
+        card = train(Path(args.data), Path(args.out), args.seed, args.epochs, on_epoch, args.extras)
+    print(
+        f"{args.out}: val accuracy {card['val_accuracy']:.3f}, test accuracy {card['test_accuracy']:.3f} "
+        f"(unseen objects); top-ranked precision cnn {card['test_top_ranked_precision']['cnn']:.3f} vs "
+        f"heuristic {card['test_top_ranked_precision']['heuristic']:.3f}; card and curves beside it"
+    )
+    return 0
+
+
 def cmd_bench_perception(args: argparse.Namespace) -> int:
     import cv2
 
@@ -214,11 +279,15 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
             return background, by_count
 
     background, by_count = asyncio.run(frames())
+    params = config.perception
+    if args.scorer:
+        params = params.model_copy(update={"scorer": args.scorer})
     result = {
         "benchmark": "perception",
         "config": str(config.path),
-        "threads": "1 (NumPy/OpenCV calls on the calling thread)",
-        **bench_perception(by_count, config.perception, background, args.repeats),
+        "scorer": params.scorer,
+        "threads": "1 (NumPy/OpenCV/torch calls on the calling thread)",
+        **bench_perception(by_count, params, background, args.repeats),
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
@@ -348,6 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_perc.add_argument("--scenes", type=int, default=4, help="seeded scenes per object count")
     bench_perc.add_argument("--repeats", type=int, default=5, help="detections per frame")
     bench_perc.add_argument("--json", action="store_true", help="one JSON line")
+    bench_perc.add_argument("--scorer", choices=["heuristic", "random", "cnn", "cnn+heuristic"], default=None)
     bench_perc.set_defaults(func=cmd_bench_perception)
 
     bench_motion = bench.add_parser("motion", help="IK and trajectory times, pick-cycle duration per robot")
@@ -434,6 +504,28 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--empty", type=int, default=3, help="sim: empty-bin frames first (for calibration)")
     record.set_defaults(func=cmd_record)
 
+    dataset = sub.add_parser("dataset", help="sim grasp trials labelled by outcome, for the CNN scorer")
+    dataset.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    dataset.add_argument("--out", type=Path, default=Path("runs/dataset-l"))
+    dataset.add_argument("--train", type=int, default=120, help="training scenes")
+    dataset.add_argument("--val", type=int, default=25, help="validation scenes (unseen objects)")
+    dataset.add_argument("--test", type=int, default=30, help="test scenes (unseen objects)")
+    dataset.add_argument("--per-scene", type=int, default=20, help="candidates tried per scene")
+    dataset.add_argument("--seed", type=int, default=0)
+    dataset.set_defaults(func=cmd_dataset)
+
+    train = sub.add_parser("train", help="train the CNN grasp scorer on a dataset (deterministic, CPU)")
+    train.add_argument("--data", type=Path, default=Path("runs/dataset-l"))
+    train.add_argument("--out", type=Path, default=Path("perception/data/grasp_cnn.pt"))
+    train.add_argument("--epochs", type=int, default=25)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument(
+        "--extras",
+        action="store_true",
+        help="add class weights and symmetry augmentation to seed 000's recipe",
+    )
+    train.set_defaults(func=cmd_train)
+
     scenario = sub.add_parser(
         "scenario", help="run a scenario suite on sim robots, scored with ground truth after the fact"
     )
@@ -445,6 +537,12 @@ def build_parser() -> argparse.ArgumentParser:
     scenario.add_argument("--workers", type=int, default=None, help="scene processes (default: cores)")
     scenario.add_argument("--out", type=Path, default=Path("runs"), help="folder for the run")
     scenario.add_argument("--json", action="store_true", help="the report as one JSON line on stdout")
+    scenario.add_argument(
+        "--scorer",
+        choices=["heuristic", "random", "cnn", "cnn+heuristic"],
+        default=None,
+        help="replace the configs' grasp scorer (for comparisons)",
+    )
     scenario.set_defaults(func=cmd_scenario)
 
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")

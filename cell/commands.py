@@ -138,7 +138,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         )
 
     workers = args.workers or os.cpu_count() or 1
-    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene)
+    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer)
     plot_report(report, Path(report["folder"]) / "report.png")
     if args.json:
         brief = {

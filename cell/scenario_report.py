@@ -29,7 +29,11 @@ def _ms(value: float | None) -> str:
 def print_report(report: dict[str, Any], console: Console) -> None:
     """One row per robot, the paper's figures in the last columns."""
     paper = report.get("paper") or {}
-    table = Table(title=f"{report['suite']}: {len(report['seeds'])} scenes per robot ({report['wall_s']} s)")
+    scorer = report.get("scorer", "config")
+    scenes = len(report["seeds"])
+    table = Table(
+        title=f"{report['suite']} (scorer: {scorer}): {scenes} scenes per robot ({report['wall_s']} s)"
+    )
     for name in ("robot", "success [95 % CI]", "completion", "declutter", "picks/h", "perception p50 ms"):
         table.add_column(name, justify="left" if name == "robot" else "right")
     table.add_column("top failures")

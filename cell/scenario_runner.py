@@ -26,6 +26,7 @@ from cell.scenario_score import SceneScore, score_scene, summarise
 from cell.scenario_suite import Suite, load_suite
 from cell.session import JOURNAL
 from drivers.errors import ConfigError
+from perception.pipeline import make_scorer
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class SceneJob:
     robot: str
     seed: int
     folder: str
+    scorer: str | None = None
 
 
 def _quiet_worker() -> None:
@@ -53,7 +55,7 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
     """Run and score one scene (in a worker process); returns the scene's score as JSON data."""
     from cell.scenario import run_session
 
-    config = load_suite(job.suite_path).config_for(job.robot)
+    config = load_suite(job.suite_path).config_for(job.robot, job.scorer)
     root = Path(job.folder)
     with contextlib.suppress(CellFault):  # journaled as a fault; the scene is scored as it stands
         run_session(config, 1, job.seed, None, root)
@@ -77,6 +79,7 @@ def run_suite(
     workers: int,
     root: Path = Path("runs"),
     on_scene: Callable[[dict[str, Any], int, int], None] | None = None,
+    scorer: str | None = None,
 ) -> dict[str, Any]:
     """Run ``scenes`` (default: all) of the suite's seeds on each robot; returns the report.
 
@@ -85,14 +88,15 @@ def run_suite(
             before any scene starts).
     """
     for robot in robots:
-        suite.config_for(robot)  # every config problem shows before the first scene
+        config = suite.config_for(robot, scorer)  # every config problem shows before the first scene
+        make_scorer(config.perception)  # so do missing scorer weights
     seeds = suite.seeds[: scenes or len(suite.seeds)]
     if scenes and scenes > len(suite.seeds):
         raise ConfigError(suite.path, "seeds", f"{scenes} scenes asked, the suite lists {len(suite.seeds)}")
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    out = root / f"scenario-{suite.name}-{stamp}"
+    out = root / f"scenario-{suite.name}{'-' + scorer if scorer else ''}-{stamp}"
     jobs = [
-        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"))
+        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer)
         for robot in robots
         for seed in seeds
     ]
@@ -123,6 +127,7 @@ def run_suite(
         "description": suite.description,
         "paper": suite.paper.model_dump() if suite.paper else None,
         "seeds": list(seeds),
+        "scorer": scorer or "config",
         "workers": workers,
         "wall_s": round(time.perf_counter() - started, 1),
         "folder": str(out),

@@ -25,6 +25,7 @@ from drivers.sim.camera import CalibrationErrorParams, SimKinectParams
 from drivers.sim.noise import KinectNoiseParams
 from drivers.sim.object_set import ObjectEntry
 from drivers.sim.world import SceneParams, SimWorldParams
+from perception.pipeline import PerceptionParams
 
 ROBOTS: tuple[str, ...] = ("ur5", "baxter", "yumi")
 CAMERA_SECTIONS: dict[str, type[BaseModel]] = {
@@ -96,8 +97,9 @@ class Suite:
     seeds: tuple[int, ...]
     robots: dict[str, Path]
 
-    def config_for(self, robot: str) -> CellConfig:
-        """The robot's sim config with this suite's scene, objects and camera applied.
+    def config_for(self, robot: str, scorer: str | None = None) -> CellConfig:
+        """The robot's sim config with this suite's scene, objects and camera applied (and
+        ``scorer`` replacing the config's grasp scorer, for comparisons).
 
         Raises:
             ConfigError: Unknown robot, or the robot's config is not a sim cell.
@@ -119,7 +121,12 @@ class Suite:
         drivers["world"] = DriverSection(world.driver, world.params.model_copy(update={"scene": scene}))
         drivers["camera"] = DriverSection(camera.driver, camera.params.model_copy(update=cam_update))
         bus = base.bus.model_copy(update={"enabled": False})  # scenes run in parallel processes
-        return dataclasses.replace(base, drivers=drivers, bus=bus)
+        perception = base.perception
+        if scorer is not None:
+            perception = validate_params(
+                PerceptionParams, {**perception.model_dump(), "scorer": scorer}, base.path, ("perception",)
+            )
+        return dataclasses.replace(base, drivers=drivers, bus=bus, perception=perception)
 
 
 def _merged(

@@ -138,3 +138,21 @@ def compose_urdf(spec: RobotSpec) -> Path:
 def arm_model(spec: RobotSpec, T_world_base: npt.NDArray[np.float64]) -> ArmModel:
     """The :class:`ArmModel` every arm driver of ``spec`` reports: composed URDF, joints, TCP."""
     return ArmModel(str(compose_urdf(spec)), spec.arm_joints, TCP_FRAME, spec.limits, T_world_base, spec.name)
+
+
+def compose_hand_urdf(g: GripperSpec) -> Path:
+    """The gripper alone, on a small base link: a free-floating hand for grasp trials in sim."""
+    robot = ET.Element("robot", name="pickcell_hand")
+    robot.append(_box_link("hand_base", (0.02, 0.02, 0.02), (0.0, 0.0, -0.01), 0.2, "0.3 0.3 0.3 1"))
+    for element in gripper_elements("hand_base", (0.0, 0.0, 0.0), g):
+        if element.tag == "link" and element.get("name") == TCP_FRAME:  # massless frame: a tiny inertia
+            inertial = ET.SubElement(element, "inertial")
+            ET.SubElement(inertial, "mass", value="0.001")
+            ET.SubElement(inertial, "inertia", ixx="1e-7", ixy="0", ixz="0", iyy="1e-7", iyz="0", izz="1e-7")
+        robot.append(element)
+    text = ET.tostring(robot, encoding="unicode")
+    path = cache_dir() / f"hand-{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    return path

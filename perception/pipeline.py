@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Literal
 
 import cv2
@@ -23,7 +24,7 @@ from perception.candidates import CandidateParams, frame_candidates
 from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
-from perception.scoring import GraspScorer, HeuristicScorer, RandomScorer, rank_order
+from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut
 from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
 from perception.validation import validate
@@ -36,7 +37,10 @@ class PerceptionParams(StrictParams):
     segmentation: SegmentationParams = SegmentationParams()
     candidates: CandidateParams = CandidateParams()
     gripper: GripperGeometry = GripperGeometry()
-    scorer: Literal["heuristic", "random"] = "heuristic"
+    scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = "heuristic"
+    scorer_weights: str | None = Field(
+        None, description="cnn scorers: weights file; default the shipped perception/data/grasp_cnn.pt"
+    )
     min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="valid depth under each finger")
     avoid_radius_m: float = Field(
         0.015, ge=0.0, description="grasps this close to a failed one are skipped [m]"
@@ -46,8 +50,18 @@ class PerceptionParams(StrictParams):
 
 
 def make_scorer(params: PerceptionParams) -> GraspScorer:
+    """The configured scorer; a CNN scorer loads (and checks) its weights here, at startup.
+
+    Raises:
+        ModelError: The CNN's weights are missing or do not fit.
+    """
     if params.scorer == "random":
         return RandomScorer(params.seed)
+    if params.scorer in ("cnn", "cnn+heuristic"):
+        from perception.model import DEFAULT_WEIGHTS, load_model  # torch only when asked for
+
+        path = Path(params.scorer_weights) if params.scorer_weights else DEFAULT_WEIGHTS
+        return CnnScorer(load_model(path), blend=params.scorer == "cnn+heuristic")
     return HeuristicScorer()
 
 

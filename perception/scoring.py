@@ -1,4 +1,5 @@
-"""Grasp scoring: the thesis's heuristic (section 3.6.2), a random baseline, and the interface.
+"""Grasp scoring: the thesis's heuristic (section 3.6.2), a random baseline, seed 000's CNN, and
+the interface.
 
 Heuristic: s = (s_dist + s_angle) / 2 with
 - s_dist = (d_max - d_CoM) / d_max, d_CoM the grasp centre's distance to the region's centre of
@@ -13,13 +14,17 @@ Heuristic: s = (s_dist + s_angle) / 2 with
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from drivers.base import RGBDFrame
+from perception.features import grasp_patches, standardise
 from perception.types import GraspRect, Region
+
+if TYPE_CHECKING:
+    from perception.model import TrainedModel
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -66,6 +71,27 @@ class RandomScorer:
 
     def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
         return self._rng.random(len(rects))
+
+
+class CnnScorer:
+    """Seed 000's CNN: the probability that the grasp holds, from the candidate's patch.
+
+    With ``blend`` the thesis's heuristic is averaged in (``cnn+heuristic``). Torch runs on one
+    thread: a frame's batch is a few dozen patches, and the cell's other work needs the cores.
+    """
+
+    def __init__(self, model: TrainedModel, blend: bool = False) -> None:
+        self.model = model
+        self.blend = blend
+        self.name = "cnn+heuristic" if blend else "cnn"
+        import torch
+
+        torch.set_num_threads(1)
+
+    def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
+        patches = standardise(grasp_patches(frame, rects, regions), self.model.mean, self.model.std)
+        p = self.model.success_probability(patches)
+        return (p + heuristic_scores(rects, regions)) / 2.0 if self.blend else p
 
 
 def rank_order(heights: FloatArray, scores: FloatArray) -> npt.NDArray[np.int64]:

@@ -29,6 +29,27 @@ class SimGripperParams(StrictParams):
     finger_friction: float = Field(1.2, gt=0.0)
 
 
+def finger_joints(body: int, client: int, friction: float) -> list[int]:
+    """The finger joints of a body carrying the composed gripper, its finger pads given
+    ``friction`` (anchored, so a held object does not creep)."""
+    info = [
+        p.getJointInfo(body, j, physicsClientId=client)
+        for j in range(p.getNumJoints(body, physicsClientId=client))
+    ]
+    joints = {i[1].decode(): i[0] for i in info}
+    links = {i[12].decode(): i[0] for i in info}
+    for link in FINGER_LINKS:
+        p.changeDynamics(
+            body,
+            links[link],
+            lateralFriction=friction,
+            spinningFriction=0.01,
+            frictionAnchor=True,
+            physicsClientId=client,
+        )
+    return [joints[n] for n in FINGER_JOINTS]
+
+
 class SimGripper(Gripper):
     Params: ClassVar[type[StrictParams]] = SimGripperParams
 
@@ -57,15 +78,7 @@ class SimGripper(Gripper):
 
     def _attach(self) -> None:
         c, body = self.world.client, self.world.robot_body
-        names = {
-            p.getJointInfo(body, j, physicsClientId=c)[1].decode(): j
-            for j in range(p.getNumJoints(body, physicsClientId=c))
-        }
-        links = {
-            p.getJointInfo(body, j, physicsClientId=c)[12].decode(): j
-            for j in range(p.getNumJoints(body, physicsClientId=c))
-        }
-        self._fingers = [names[n] for n in FINGER_JOINTS]
+        self._fingers = finger_joints(body, c, self.params.finger_friction)
         info = p.getJointInfo(body, self._fingers[0], physicsClientId=c)
         self.stroke = 2 * float(info[9])
         # Fingers mounted apart leave this opening when fully closed (joint origins' x offset).
@@ -73,15 +86,6 @@ class SimGripper(Gripper):
         right = p.getJointInfo(body, self._fingers[1], physicsClientId=c)[14]
         self.closed_width = abs(right[0] - left[0])
         self.speed = float(info[11]) or 0.1
-        for link in FINGER_LINKS:
-            p.changeDynamics(
-                body,
-                links[link],
-                lateralFriction=self.params.finger_friction,
-                spinningFriction=0.01,
-                frictionAnchor=True,
-                physicsClientId=c,
-            )
         for j in self._fingers:
             p.resetJointState(body, j, self.stroke / 2, 0.0, physicsClientId=c)
         self._drive(self.stroke / 2, self._force)

@@ -1,0 +1,212 @@
+"""The cell's Zenoh bus: state, events, metrics and detections out; commands and status in.
+
+Key space under ``<prefix>`` (default ``pickcell/<cell_id>``), JSON payloads with a ``schema``
+version and timestamps (docs/zenoh.md):
+
+- ``state`` on every transition, ``event`` per attempt and fault, ``metrics`` at least once a
+  second while running, ``detections`` (ranked grasps of the last frame);
+- queryables ``cmd/{start,pause,resume,stop,estop}`` replying ``{accepted, reason, state}``, and
+  ``status`` replying the current state and metrics;
+- liveliness token ``alive``.
+
+Zenoh's Python API is synchronous with callbacks on Zenoh's threads: callbacks only hand queries
+to the event loop with ``call_soon_threadsafe``; replies and puts happen on the loop's thread.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+import time
+from collections.abc import Awaitable, Callable
+from pathlib import Path
+from typing import Any, Literal
+
+import zenoh
+from pydantic import Field
+
+from cell.journal import json_default
+from drivers.errors import ConfigError, DriverError
+from drivers.params import StrictParams
+
+log = logging.getLogger(__name__)
+
+SCHEMA = 1
+COMMANDS = ("start", "pause", "resume", "stop", "estop")
+
+
+class BusParams(StrictParams):
+    enabled: bool = True
+    mode: Literal["peer", "client"] = "peer"
+    listen: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
+    connect: tuple[str, ...] = ()
+    prefix: str | None = Field(None, description="key prefix; default pickcell/<cell_id>")
+    metrics_period_s: float = Field(1.0, gt=0.0, le=60.0)
+    camera_rate_hz: float = Field(0.0, ge=0.0, le=30.0, description="camera/rgb JPEG rate; 0 = off")
+    lease_ms: int = Field(
+        10000, ge=100, le=600000, description="a lost session is declared gone after this [ms] (Zenoh lease)"
+    )
+    subscriber_wait_s: float = Field(
+        0.5, ge=0.0, le=10.0, description="at open, wait this long for connected monitors to subscribe [s]"
+    )
+    zenoh_config: str | None = Field(
+        None, description="a Zenoh JSON5 config file applied first (authentication, TLS, access control)"
+    )
+
+
+def zenoh_config(params: BusParams, base_dir: Path | None = None) -> zenoh.Config:
+    """A Zenoh config from the bus section: the optional file, then mode and endpoints.
+
+    Raises:
+        ConfigError: The Zenoh config file is missing or invalid.
+    """
+    if params.zenoh_config:
+        path = Path(params.zenoh_config)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        if not path.is_file():
+            raise ConfigError(path, "bus.zenoh_config", "file not found")
+        try:
+            config = zenoh.Config.from_file(str(path))
+        except Exception as exc:  # zenoh raises its own error type with the parser's message
+            raise ConfigError(path, "bus.zenoh_config", f"invalid Zenoh config: {exc}") from None
+    else:
+        config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(params.mode))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
+    config.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+    config.insert_json5("transport/link/tx/lease", str(params.lease_ms))
+    return config
+
+
+def message(kind: str, **fields: Any) -> str:
+    return json.dumps(
+        {"schema": SCHEMA, "kind": kind, "wall_time": time.time(), **fields}, default=json_default
+    )
+
+
+CommandHandler = Callable[[str], Awaitable[tuple[bool, str]]]
+
+
+class CellBus:
+    """One Zenoh session for one controller."""
+
+    def __init__(self, cell_id: str, params: BusParams, base_dir: Path | None = None) -> None:
+        self.cell_id = cell_id
+        self.params = params
+        self.prefix = params.prefix or f"pickcell/{cell_id}"
+        self._config = zenoh_config(params, base_dir)
+        self._session: Any = None
+        self._publishers: dict[str, Any] = {}
+        self._declared: list[Any] = []
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._queries: asyncio.Queue[tuple[str, Any]] | None = None
+        self._worker: asyncio.Task[None] | None = None
+        self.on_command: CommandHandler | None = None
+        self.state_of: Callable[[], str] = lambda: "unknown"
+        self.metrics_of: Callable[[], dict[str, Any]] = dict
+
+    async def open(self) -> None:
+        """Open the session, declare publishers, queryables and the liveliness token.
+
+        Raises:
+            DriverError: Zenoh could not open (e.g. the listen port is taken).
+        """
+        self._loop = asyncio.get_running_loop()
+        self._queries = asyncio.Queue()
+        try:
+            self._session = zenoh.open(self._config)
+        except Exception as exc:
+            raise DriverError(
+                "bus", f"Zenoh session did not open on {list(self.params.listen)}: {exc}"
+            ) from None
+        for key in ("state", "event", "metrics", "detections", "camera/rgb"):
+            self._publishers[key] = self._session.declare_publisher(f"{self.prefix}/{key}")
+        for name in COMMANDS:
+            self._declared.append(
+                self._session.declare_queryable(f"{self.prefix}/cmd/{name}", self._handoff(name))
+            )
+        self._declared.append(
+            self._session.declare_queryable(f"{self.prefix}/status", self._handoff("status"))
+        )
+        self._declared.append(self._session.liveliness().declare_token(f"{self.prefix}/alive"))
+        self._worker = asyncio.create_task(self._serve())
+        # Monitors already connected get every state from the first one: wait (briefly) until
+        # Zenoh routes the state key to a subscriber.
+        deadline = time.monotonic() + self.params.subscriber_wait_s
+        while time.monotonic() < deadline and not self._publishers["state"].matching_status.matching:
+            await asyncio.sleep(0.02)
+        log.info("%s: bus open under %s", self.cell_id, self.prefix)
+
+    def _handoff(self, name: str) -> Callable[[Any], None]:
+        loop, queue = self._loop, self._queries
+        assert loop is not None and queue is not None  # set by open() before any declaration
+
+        def callback(query: Any) -> None:  # on a Zenoh thread: hand over, never block
+            loop.call_soon_threadsafe(queue.put_nowait, (name, query))
+
+        return callback
+
+    async def _serve(self) -> None:
+        assert self._queries is not None
+        while True:
+            name, query = await self._queries.get()
+            try:
+                reply = await self._answer(name, query)
+                query.reply(query.key_expr, json.dumps(reply, default=json_default))
+            except Exception:  # a bad query must not end the bus
+                log.exception("%s: query %s failed", self.cell_id, name)
+            finally:
+                del query  # finalises the reply
+
+    async def _answer(self, name: str, query: Any) -> dict[str, Any]:
+        state = self.state_of()
+        if name == "status":
+            return {"schema": SCHEMA, "state": state, "metrics": self.metrics_of(), "wall_time": time.time()}
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        if payload:
+            try:
+                body = json.loads(payload)
+            except (UnicodeDecodeError, json.JSONDecodeError):
+                return {"schema": SCHEMA, "accepted": False, "reason": "payload is not JSON", "state": state}
+            if not isinstance(body, dict):
+                return {
+                    "schema": SCHEMA,
+                    "accepted": False,
+                    "reason": "payload must be a JSON object",
+                    "state": state,
+                }
+        if self.on_command is None:
+            return {"schema": SCHEMA, "accepted": False, "reason": "no controller attached", "state": state}
+        accepted, reason = await self.on_command(name)
+        return {"schema": SCHEMA, "accepted": accepted, "reason": reason, "state": self.state_of()}
+
+    def publish(self, key: str, payload: str) -> None:
+        self.publish_bytes(key, payload.encode())
+
+    def publish_bytes(self, key: str, payload: bytes) -> None:
+        publisher = self._publishers.get(key)
+        if publisher is not None:
+            publisher.put(payload)
+
+    async def on_state(self, event: str, source: str, dest: str) -> None:
+        self.publish("state", message("state", cell=self.cell_id, event=event, source=source, state=dest))
+
+    async def close(self) -> None:
+        """Undeclare everything and close the session; safe to call more than once."""
+        if self._worker is not None:
+            self._worker.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._worker
+            self._worker = None
+        for entity in self._declared:
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._declared = []
+        self._publishers = {}
+        if self._session is not None:
+            self._session.close()
+            self._session = None

@@ -1,0 +1,155 @@
+"""The controller's commands: run, report, diagram, monitor, cmd, and the cycle and bus benchmarks.
+
+Split from :mod:`cell.cli`, which keeps the parser and the sim-only tools.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from cell.config import CellConfig, load_config
+
+
+def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
+    """Apply ``--gui``, ``--realtime`` and ``--objects`` to the world section of a sim config."""
+    update = {k: True for k in ("gui", "realtime") if getattr(args, k, False)}
+    return config.with_world(objects=getattr(args, "objects", None), **update)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cell.progress import RunView
+    from cell.scenario import run_session
+
+    config = _with_overrides(load_config(args.config), args)
+    seed = config.seed if args.seed is None else args.seed
+    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start)
+    return 0
+
+
+def cmd_bench_cycle(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from cell.scenario import run_session
+
+    rows: dict[str, Any] = {}
+    for path in args.configs:
+        base = load_config(path)
+        rows[base.cell_id] = {}
+        for concurrency in (True, False):
+            config = dataclasses.replace(
+                base, controller=base.controller.model_copy(update={"concurrency": concurrency})
+            )
+            with tempfile.TemporaryDirectory() as root:
+                m = run_session(
+                    config,
+                    args.scenes,
+                    base.seed if args.seed is None else args.seed,
+                    None,
+                    Path(root),
+                    objects=args.objects,
+                )
+            rows[base.cell_id]["concurrent" if concurrency else "sequential"] = {
+                "attempts": m.attempts,
+                "success_rate": m.success_rate,
+                "picks_per_hour_clock": m.picks_per_hour_clock,
+                "cycle_s_mean": m.cycle_s_mean,
+                "arm_wait_s_mean": m.arm_wait_s_mean,
+                "arm_wait_s_total": m.arm_wait_s_total,
+                "perception_ms_mean": m.perception_ms_mean,
+            }
+    result = {"benchmark": "cycle", "scenes": args.scenes, "objects": args.objects, "cells": rows}
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from cell.progress import print_metrics
+    from cell.session import report
+
+    metrics = report(Path(args.session))
+    if args.json:
+        print(json.dumps(metrics.as_json()))
+    else:
+        print_metrics(Path(args.session).name, metrics)
+    return 0
+
+
+def cmd_diagram(args: argparse.Namespace) -> int:
+    from cell.machine import export_diagram
+
+    export_diagram(str(args.out))
+    print(f"{args.out}: state machine as Graphviz dot (render: dot -Tpng {args.out} -o cell.png)")
+    return 0
+
+
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from cell.monitor import monitor
+
+    return monitor(args.connect, args.cell, args.json, args.duration, args.zenoh_config)
+
+
+def cmd_cmd(args: argparse.Namespace) -> int:
+    from cell.monitor import print_command_reply, send_command
+
+    reply = send_command(args.connect, args.cell, args.name, args.timeout, args.zenoh_config)
+    return print_command_reply(reply, args.cell, args.name)
+
+
+def cmd_bench_bus(args: argparse.Namespace) -> int:
+    from cell.bench_bus import cycle_with_and_without_bus, state_latency
+
+    result = {
+        "benchmark": "bus",
+        "state_latency": asyncio.run(state_latency(args.samples, args.port)),
+        "cycle": cycle_with_and_without_bus(args.config, args.scenes, args.objects),
+    }
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    import os
+    import sys
+
+    from rich.console import Console
+
+    from cell.scenario_report import plot_report, print_report
+    from cell.scenario_runner import run_suite
+    from cell.scenario_suite import load_suite
+
+    suite = load_suite(args.suite)
+    robots = list(suite.robots) if "all" in (args.robot or []) else (args.robot or ["ur5"])
+    # Progress goes to stderr, so --json leaves stdout to the JSON alone.
+    console = Console(stderr=True, highlight=False)
+
+    def on_scene(result: dict[str, Any], done: int, total: int) -> None:
+        attempts = result["attempts"]
+        ok = sum(a["success"] for a in attempts)
+        state = "cleared" if result["cleared"] else f"{result['left']} left"
+        console.print(
+            f"[{done:>3}/{total}] {result['robot']:<6} seed {result['seed']:>5}: "
+            f"{ok}/{len(attempts)} attempts ok, {result['placed']}/{result['objects']} placed, {state}"
+            + (f", fault: {result['fault']}" if result["fault"] else "")
+        )
+
+    workers = args.workers or os.cpu_count() or 1
+    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer)
+    plot_report(report, Path(report["folder"]) / "report.png")
+    if args.json:
+        brief = {
+            **{k: v for k, v in report.items() if k != "robots"},
+            "robots": {
+                robot: {k: v for k, v in row.items() if k != "scenes_detail"}
+                for robot, row in report["robots"].items()
+            },
+        }
+        print(json.dumps(brief))
+    else:
+        width = None if sys.stdout.isatty() else 170  # a file or pipe: room for every column
+        print_report(report, Console(file=sys.stdout, highlight=False, width=width))
+    return 0

@@ -1,0 +1,87 @@
+"""Session metrics, recomputed from the journal alone (definitions: docs/metrics.md, from the thesis).
+
+- success-rate = successful attempts / attempts (a scene with no feasible grasp is a failed
+  attempt; multi-object picks and picks with collision are failures);
+- completion-rate = scenes cleared / scenes (cleared: the background model sees no object region);
+- declutter rate = objects removed / objects present, when a scene's true object count was
+  journaled by the sim runner after the scene (``scene_truth``); the controller never knows it;
+- picks per hour = successful picks / scene time, on the drivers' clock and on the wall clock;
+- cycle time mean and p95, perception latency mean and p95, arm wait time mean and total;
+- failure-kind counts.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SessionMetrics:
+    attempts: int
+    successes: int
+    success_rate: float | None
+    scenes: int
+    scenes_cleared: int
+    completion_rate: float | None
+    declutter_rate: float | None
+    picks_per_hour_clock: float | None
+    picks_per_hour_wall: float | None
+    cycle_s_mean: float | None
+    cycle_s_p95: float | None
+    perception_ms_mean: float | None
+    perception_ms_p95: float | None
+    arm_wait_s_mean: float | None
+    arm_wait_s_total: float
+    failures: dict[str, int] = field(default_factory=dict)
+
+    def as_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _ratio(a: float, b: float) -> float | None:
+    return a / b if b else None
+
+
+def _mean(xs: list[float]) -> float | None:
+    return float(np.mean(xs)) if xs else None
+
+
+def _p95(xs: list[float]) -> float | None:
+    return float(np.percentile(xs, 95)) if xs else None
+
+
+def compute_metrics(records: list[dict[str, Any]]) -> SessionMetrics:
+    """Metrics of every attempt and scene in ``records`` (journal lines)."""
+    attempts = [r for r in records if r.get("kind") == "attempt"]
+    scenes = [r for r in records if r.get("kind") == "scene_end"]
+    truths = {r["scene"]: r for r in records if r.get("kind") == "scene_truth"}
+    successes = sum(1 for a in attempts if a["success"])
+    cycles = [a["cycle_s"] for a in attempts if a.get("cycle_s", 0) > 0]
+    perception = [a["perception_ms"] for a in attempts if a.get("perception_ms", 0) > 0]
+    waits = [a["wait_s"] for a in attempts]
+    clock_time = sum(s.get("duration_s", 0.0) for s in scenes)
+    wall_time = sum(s.get("wall_s", 0.0) for s in scenes)
+    removed = sum(t["objects_removed"] for t in truths.values())
+    present = sum(t["objects_present"] for t in truths.values())
+    return SessionMetrics(
+        attempts=len(attempts),
+        successes=successes,
+        success_rate=_ratio(successes, len(attempts)),
+        scenes=len(scenes),
+        scenes_cleared=sum(1 for s in scenes if s["cleared"]),
+        completion_rate=_ratio(sum(1 for s in scenes if s["cleared"]), len(scenes)),
+        declutter_rate=_ratio(removed, present) if truths else None,
+        picks_per_hour_clock=_ratio(3600.0 * successes, clock_time),
+        picks_per_hour_wall=_ratio(3600.0 * successes, wall_time),
+        cycle_s_mean=_mean(cycles),
+        cycle_s_p95=_p95(cycles),
+        perception_ms_mean=_mean(perception),
+        perception_ms_p95=_p95(perception),
+        arm_wait_s_mean=_mean(waits),
+        arm_wait_s_total=float(sum(waits)),
+        failures=dict(Counter(a["failure"] for a in attempts if a.get("failure"))),
+    )

@@ -1,0 +1,66 @@
+"""What ``cell run`` shows a person: a line per attempt and a final table of the metrics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from cell.metrics import SessionMetrics
+from cell.records import AttemptRecord
+
+console = Console(highlight=False)
+
+
+class RunView:
+    def __init__(self, cell_id: str, folder: Path) -> None:
+        self.cell_id, self.folder = cell_id, folder
+        console.print(f"[bold]{cell_id}[/]: session in {folder}")
+
+    def scene_start(self, scene: int) -> None:
+        console.print(f"scene {scene}")
+
+    async def on_attempt(self, r: AttemptRecord) -> None:
+        mark = "[green]ok[/]" if r.success else f"[red]{r.failure.value if r.failure else '?'}[/]"
+        source = r.grasp["rect"]["source"] if r.grasp else "-"
+        console.print(
+            f"  attempt {r.index:>2} {mark:<28} grasp {source:<12} perception {r.perception_ms:5.1f} ms  "
+            f"motion {r.motion_s:5.2f} s  wait {r.wait_s:5.3f} s  {r.detail}"
+        )
+
+    def scene_end(self, scene: int, cleared: bool) -> None:
+        console.print(f"scene {scene}: {'[green]cleared[/]' if cleared else '[red]not cleared[/]'}")
+
+    def final(self, metrics: SessionMetrics) -> None:
+        print_metrics(self.folder.name, metrics)
+
+
+def _fmt(value: float | None, unit: str = "", pct: bool = False) -> str:
+    if value is None:
+        return "-"
+    return f"{100 * value:.1f} %" if pct else f"{value:.3g}{unit}"
+
+
+def print_metrics(title: str, m: SessionMetrics) -> None:
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    rows = [
+        ("attempts / successes", f"{m.attempts} / {m.successes}"),
+        ("success-rate", _fmt(m.success_rate, pct=True)),
+        ("scenes cleared", f"{m.scenes_cleared} / {m.scenes}"),
+        ("completion-rate", _fmt(m.completion_rate, pct=True)),
+        ("declutter rate (sim truth)", _fmt(m.declutter_rate, pct=True)),
+        ("picks per hour (clock / wall)", f"{_fmt(m.picks_per_hour_clock)} / {_fmt(m.picks_per_hour_wall)}"),
+        ("cycle time mean / p95", f"{_fmt(m.cycle_s_mean, ' s')} / {_fmt(m.cycle_s_p95, ' s')}"),
+        (
+            "perception mean / p95",
+            f"{_fmt(m.perception_ms_mean, ' ms')} / {_fmt(m.perception_ms_p95, ' ms')}",
+        ),
+        ("arm wait mean / total", f"{_fmt(m.arm_wait_s_mean, ' s')} / {m.arm_wait_s_total:.3f} s"),
+        ("failures", ", ".join(f"{k} {v}" for k, v in sorted(m.failures.items())) or "none"),
+    ]
+    for name, value in rows:
+        table.add_row(name, value)
+    console.print(table)

@@ -1,0 +1,113 @@
+"""What a person reads of a scenario run: a table beside the papers' figures, and a plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+RATES: tuple[tuple[str, str], ...] = (
+    ("success_rate", "success"),
+    ("completion_rate", "completion"),
+    ("declutter_rate", "declutter"),
+)
+
+
+def _rate_cell(rate: dict[str, Any]) -> str:
+    if rate["value"] is None:
+        return "-"
+    lo, hi = rate["ci95"]
+    return f"{100 * rate['value']:.1f} % [{100 * lo:.0f}-{100 * hi:.0f}]"
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
+def print_report(report: dict[str, Any], console: Console) -> None:
+    """One row per robot, the paper's figures in the last columns."""
+    paper = report.get("paper") or {}
+    scorer = report.get("scorer", "config")
+    scenes = len(report["seeds"])
+    table = Table(
+        title=f"{report['suite']} (scorer: {scorer}): {scenes} scenes per robot ({report['wall_s']} s)"
+    )
+    for name in ("robot", "success [95 % CI]", "completion", "declutter", "picks/h", "perception p50 ms"):
+        table.add_column(name, justify="left" if name == "robot" else "right")
+    table.add_column("top failures")
+    table.add_column("paper success / completion", justify="right")
+    paper_cell = " / ".join(
+        "-" if paper.get(k) is None else f"{100 * paper[k]:.1f} %"
+        for k in ("success_rate", "completion_rate")
+    )
+    for robot, row in report["robots"].items():
+        kinds = ", ".join(f"{k} {v}" for k, v in list(row["failure_kinds"].items())[:3]) or "none"
+        pph = row["picks_per_hour"]
+        table.add_row(
+            robot,
+            *(_rate_cell(row[key]) for key, _ in RATES),
+            "-" if pph is None else f"{pph:.0f}",
+            _ms(row["perception_ms_p50"]),
+            kinds,
+            paper_cell,
+        )
+    console.print(table)
+    if paper:
+        console.print(f"paper: {paper.get('source', '')} {paper.get('note', '')}".rstrip())
+    console.print(f"report: {report['folder']}/report.json and report.png")
+
+
+def plot_report(report: dict[str, Any], path: Path) -> None:
+    """Rates with their intervals per robot (paper figures as black marks) and failure kinds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    robots = list(report["robots"])
+    fig, (ax_rates, ax_fail) = plt.subplots(1, 2, figsize=(12, 4.5))
+    width = 0.8 / len(RATES)
+    x = np.arange(len(robots))
+    for i, (key, label) in enumerate(RATES):
+        values = [report["robots"][r][key]["value"] or 0.0 for r in robots]
+        cis = [report["robots"][r][key]["ci95"] or [0.0, 0.0] for r in robots]
+        err = np.array(
+            [
+                [v - lo for v, (lo, _) in zip(values, cis, strict=True)],
+                [hi - v for v, (_, hi) in zip(values, cis, strict=True)],
+            ]
+        )
+        ax_rates.bar(x + (i - 1) * width, values, width, yerr=err, capsize=3, label=label)
+    paper = report.get("paper") or {}
+    for i, (key, _) in enumerate(RATES):
+        if paper.get(key) is not None:
+            ax_rates.scatter(
+                x + (i - 1) * width,
+                [paper[key]] * len(robots),
+                marker="_",
+                s=400,
+                color="black",
+                zorder=3,
+                label="paper" if i == 0 else None,
+            )
+    ax_rates.set_xticks(x, robots)
+    ax_rates.set_ylim(0, 1.05)
+    ax_rates.set_ylabel("rate (95 % Wilson interval)")
+    ax_rates.set_title(f"{report['suite']}: {len(report['seeds'])} scenes per robot")
+    ax_rates.legend(loc="upper right", fontsize=8)
+    kinds = sorted({k for r in robots for k in report["robots"][r]["failure_kinds"]})
+    bottom = np.zeros(len(robots))
+    for kind in kinds:
+        counts = np.array([report["robots"][r]["failure_kinds"].get(kind, 0) for r in robots], float)
+        ax_fail.bar(robots, counts, bottom=bottom, label=kind)
+        bottom += counts
+    ax_fail.set_ylabel("failed attempts")
+    ax_fail.set_title("failure kinds")
+    if kinds:
+        ax_fail.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

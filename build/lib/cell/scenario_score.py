@@ -1,0 +1,173 @@
+"""Scoring scenario scenes from their journals: the controller's records plus the sim's truth.
+
+Definitions (the thesis's, section 4.2, measured with ground truth instead of an observer):
+
+- an attempt **succeeds** when exactly one object left the pick bin during it, that object ends in
+  the place bin, and the robot touched neither the table, a bin nor the camera mount;
+- **success-rate** = successful attempts / attempts; a scene with no feasible grasp is a failed
+  attempt (the controller journals it as one); multi-object grasps and grasps with collision are
+  failures;
+- **completion-rate** = scenes whose pick bin is truly empty at the end / scenes;
+- **declutter rate** = objects out of the pick bin at the end / objects spawned;
+- **picks per hour** = successful attempts / scene time on the sim clock (compute charged).
+
+A failed attempt's kind is the truth where the truth knows more (``collision``,
+``multiple_objects``, ``dropped``, ``not_placed``, ``false_success`` when the controller's
+sensors said success and no object left the bin), else the controller's own failure kind.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+Z_95 = 1.959963984540054
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float] | None:
+    """Wilson score interval of a binomial proportion (95 % by default); None without trials."""
+    if trials <= 0:
+        return None
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class AttemptScore:
+    index: int
+    success: bool
+    controller_success: bool
+    kind: str | None  # failure kind, None on success
+    removed: int
+    collision: bool
+    perception_ms: float
+
+
+@dataclass(frozen=True)
+class SceneScore:
+    """One scene, scored.
+
+    Attributes:
+        seed: The scene's seed.
+        objects: Objects spawned. removed / placed / dropped / left: at the end, by location.
+        cleared: The pick bin is truly empty at the end. controller_cleared: what it said.
+        duration_s: Scene time on the sim clock [s].
+    """
+
+    seed: int
+    objects: int
+    removed: int
+    placed: int
+    dropped: int
+    left: int
+    cleared: bool
+    controller_cleared: bool
+    duration_s: float
+    attempts: list[AttemptScore] = field(default_factory=list)
+    fault: str = ""
+
+    def as_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _attempt_kind(attempt: dict[str, Any], truth: dict[str, Any], final: dict[str, str]) -> AttemptScore:
+    left = list(truth.get("left_pick_bin", []))
+    collision = bool(truth.get("contacts"))
+    placed = len(left) == 1 and final.get(left[0]) == "place_bin"
+    success = placed and not collision
+    kind: str | None = None
+    if not success:
+        if collision:
+            kind = "collision"
+        elif len(left) > 1:
+            kind = "multiple_objects"
+        elif len(left) == 1:
+            kind = "dropped" if final.get(left[0]) == "dropped" else "not_placed"
+        elif attempt.get("success"):
+            kind = "false_success"
+        else:
+            kind = attempt.get("failure") or "unspecified"
+    return AttemptScore(
+        attempt["index"],
+        success,
+        bool(attempt.get("success")),
+        kind,
+        len(left),
+        collision,
+        float(attempt.get("perception_ms", 0.0)),
+    )
+
+
+def score_scene(records: list[dict[str, Any]], seed: int) -> SceneScore:
+    """Score the one scene of a scenario session journal."""
+    truth = next((r for r in records if r.get("kind") == "scene_truth"), None)
+    end = next((r for r in records if r.get("kind") == "scene_end"), None)
+    spawned = next((r for r in records if r.get("kind") == "scene_spawned"), None)
+    fault = next((r for r in records if r.get("kind") == "fault"), None)
+    final: dict[str, str] = dict(truth.get("locations", {})) if truth else {}
+    attempt_truth = {r["index"]: r for r in records if r.get("kind") == "attempt_truth"}
+    attempts = [
+        _attempt_kind(a, attempt_truth.get(a["index"], {}), final)
+        for a in records
+        if a.get("kind") == "attempt"
+    ]
+    locations = Counter(final.values())
+    objects = len(final) if final else int(spawned["objects"]) if spawned else 0
+    return SceneScore(
+        seed=seed,
+        objects=objects,
+        removed=objects - locations.get("pick_bin", 0) if final else 0,
+        placed=locations.get("place_bin", 0),
+        dropped=locations.get("dropped", 0),
+        left=locations.get("pick_bin", 0) if final else objects,
+        cleared=bool(final) and locations.get("pick_bin", 0) == 0,
+        controller_cleared=bool(end and end.get("cleared")),
+        duration_s=float(end.get("duration_s", 0.0)) if end else 0.0,
+        attempts=attempts,
+        fault=str(fault.get("error", "")) if fault else "",
+    )
+
+
+def _rate(successes: int, trials: int) -> dict[str, Any]:
+    interval = wilson_interval(successes, trials)
+    return {
+        "value": successes / trials if trials else None,
+        "ci95": list(interval) if interval else None,
+        "successes": successes,
+        "trials": trials,
+    }
+
+
+def summarise(scenes: list[SceneScore]) -> dict[str, Any]:
+    """Rates with Wilson 95 % intervals, throughput, perception latency and failure kinds."""
+    attempts = [a for s in scenes for a in s.attempts]
+    successes = sum(a.success for a in attempts)
+    perception = [a.perception_ms for a in attempts if a.perception_ms > 0]
+    clock = sum(s.duration_s for s in scenes)
+    kinds = Counter(a.kind for a in attempts if a.kind)
+    return {
+        "scenes": len(scenes),
+        "attempts": len(attempts),
+        "success_rate": _rate(successes, len(attempts)),
+        "completion_rate": _rate(sum(s.cleared for s in scenes), len(scenes)),
+        "declutter_rate": _rate(sum(s.removed for s in scenes), sum(s.objects for s in scenes)),
+        "controller_success_rate": _rate(sum(a.controller_success for a in attempts), len(attempts)),
+        "controller_agreement": _rate(
+            sum(a.controller_success == a.success for a in attempts), len(attempts)
+        ),
+        "picks_per_hour": 3600.0 * successes / clock if clock > 0 else None,
+        "perception_ms_p50": float(np.median(perception)) if perception else None,
+        "perception_ms_p95": float(np.percentile(perception, 95)) if perception else None,
+        "objects": sum(s.objects for s in scenes),
+        "placed": sum(s.placed for s in scenes),
+        "dropped": sum(s.dropped for s in scenes),
+        "faults": sum(1 for s in scenes if s.fault),
+        "failure_kinds": dict(kinds.most_common()),
+    }

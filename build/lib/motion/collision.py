@@ -1,0 +1,114 @@
+"""Collision checks of the arm and gripper against the static cell, with coal via Pinocchio.
+
+The cell model is a list of boxes (table, bin floors and walls, camera mount) in the world. The
+robot's collision geometry comes from its composed URDF with the fingers locked fully open, the
+widest the hand gets. Pairs are every moving robot geometry against every box; geometry fixed to
+the robot's base (pedestal, torso) is left out, since it rests on the table by design. Self
+collision is not checked (the plans move between a few known, collision-free postures).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from drivers.layout import CellLayout
+from motion.kinematics import ArmKinematics
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CellBox:
+    """A static box of the cell: full extents [m] and its centre's pose in the world."""
+
+    name: str
+    size: tuple[float, float, float]
+    T_world_box: FloatArray
+
+
+class CellCollisionModel:
+    """Answers whether a joint configuration puts the robot into the cell."""
+
+    def __init__(self, kin: ArmKinematics, boxes: list[CellBox], margin_m: float = 0.002) -> None:
+        self.kin = kin
+        full_geom = pin.buildGeomFromUrdf(kin.full_model, str(kin.urdf), pin.GeometryType.COLLISION)
+        _, geom = pin.buildReducedModel(kin.full_model, full_geom, kin.locked_joints, kin.q_lock)
+        robot_ids = [i for i, g in enumerate(geom.geometryObjects) if g.parentJoint != 0]
+        box_ids = []
+        for box in boxes:
+            shape = coal.Box(*(s + 2 * margin_m for s in box.size))
+            placement = pin.SE3(kin.T_base_world @ box.T_world_box)
+            obj = pin.GeometryObject(f"cell/{box.name}", 0, 0, placement, shape)
+            box_ids.append(geom.addGeometryObject(obj))
+        for r in robot_ids:
+            for b in box_ids:
+                geom.addCollisionPair(pin.CollisionPair(r, b))
+        self.geom = geom
+        self.data = pin.GeometryData(geom)
+        self.names = [g.name for g in geom.geometryObjects]
+
+    def first_collision(self, q: FloatArray) -> tuple[str, str] | None:
+        """The first colliding (robot part, cell box) pair at joints ``q``, or None."""
+        qm = self.kin.to_model(q)
+        if not pin.computeCollisions(self.kin.model, self.kin.data, self.geom, self.data, qm, True):
+            return None
+        for k, result in enumerate(self.data.collisionResults):
+            if result.isCollision():
+                pair = self.geom.collisionPairs[k]
+                return self.names[pair.first], self.names[pair.second]
+        return None
+
+
+def bin_boxes(
+    name: str,
+    center: tuple[float, float],
+    inner: tuple[float, float],
+    wall_height: float,
+    wall: float,
+    floor: float,
+) -> list[CellBox]:
+    """Floor and four walls of an open bin standing on the table (z = 0)."""
+    cx, cy = center
+    lx, ly = inner
+
+    def at(x: float, y: float, z: float) -> FloatArray:
+        T = np.eye(4)
+        T[:3, 3] = (x, y, z)
+        return T
+
+    boxes = [CellBox(f"{name}_floor", (lx + 2 * wall, ly + 2 * wall, floor), at(cx, cy, floor / 2))]
+    for sign in (-1, 1):
+        boxes.append(
+            CellBox(
+                f"{name}_wall_x{sign:+d}",
+                (wall, ly + 2 * wall, wall_height),
+                at(cx + sign * (lx / 2 + wall / 2), cy, floor + wall_height / 2),
+            )
+        )
+        boxes.append(
+            CellBox(
+                f"{name}_wall_y{sign:+d}",
+                (lx, wall, wall_height),
+                at(cx, cy + sign * (ly / 2 + wall / 2), floor + wall_height / 2),
+            )
+        )
+    return boxes
+
+
+def layout_boxes(layout: CellLayout) -> list[CellBox]:
+    """The cell model of a layout: table, both bins and any obstacles."""
+    T = np.eye(4)
+    T[:3, 3] = (*layout.table_center, -layout.table_size[2] / 2)
+    boxes = [CellBox("table", layout.table_size, T)]
+    for name, b in (("pick_bin", layout.pick_bin), ("place_bin", layout.place_bin)):
+        boxes += bin_boxes(name, b.center, b.inner_size, b.wall_height, b.wall_thickness, b.floor_thickness)
+    for i, box in enumerate(layout.obstacles):
+        T = np.eye(4)
+        T[:3, 3] = box.center
+        boxes.append(CellBox(f"obstacle_{i}", box.size, T))
+    return boxes

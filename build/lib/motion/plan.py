@@ -1,0 +1,170 @@
+"""Pick-and-place plans, checked in full before anything moves.
+
+observe -> pre-grasp above the grasp -> straight approach down -> close -> straight lift to the
+safe height -> transfer above the place bin -> open -> retreat to observe. Every sample of every
+segment is within the joint limits (Ruckig extrema and line checks), every pose was reached by IK,
+and configurations every ``collision_step_s`` are checked against the cell model.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import Field
+
+from drivers.base import JointTrajectory
+from drivers.params import StrictParams
+from motion.collision import CellCollisionModel
+from motion.errors import LimitViolation, PlanCollision
+from motion.ik import solve, solve_top_down, top_down
+from motion.kinematics import ArmKinematics
+from motion.trajectory import cartesian_line, joint_move
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class PlanParams(StrictParams):
+    """Heights [m] above the grasp or the table, speeds as a share of the joint limits."""
+
+    pregrasp_height_m: float = Field(0.10, gt=0.0, description="pre-grasp above the grasp [m]")
+    safe_height_m: float = Field(0.30, gt=0.0, description="transfer height above the table [m]")
+    place_height_m: float = Field(0.20, gt=0.0, description="release height above the place bin [m]")
+    speed_scale: float = Field(0.5, gt=0.0, le=1.0, description="share of the joint limits")
+    line_speed_m_s: float = Field(0.25, gt=0.0, le=2.0)
+    line_accel_m_s2: float = Field(1.0, gt=0.0, le=10.0)
+    control_dt_s: float = Field(1.0 / 120.0, gt=0.0, le=0.1)
+    collision_step_s: float = Field(0.02, gt=0.0)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of a plan: a trajectory, or a gripper action (``open`` to a width [m], ``close``)."""
+
+    name: str
+    trajectory: JointTrajectory | None = None
+    gripper: str = ""
+    width_m: float = 0.0
+
+
+@dataclass
+class PickPlan:
+    steps: list[Step] = field(default_factory=list)
+    grasp_yaw: float = 0.0
+
+    @property
+    def motion_time_s(self) -> float:
+        return sum(s.trajectory.duration for s in self.steps if s.trajectory is not None)
+
+    def step(self, name: str) -> Step:
+        return next(s for s in self.steps if s.name == name)
+
+
+def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) -> None:
+    """Raises PlanCollision at the first sampled configuration of ``step`` inside the cell."""
+    traj = step.trajectory
+    if traj is None:
+        return
+    stride = max(1, round(every_s / max(traj.times[1] - traj.times[0], 1e-6))) if len(traj.times) > 1 else 1
+    indices = [*list(range(0, len(traj.times), stride)), len(traj.times) - 1]
+    for i in indices:
+        pair = collision.first_collision(traj.positions[i])
+        if pair is not None:
+            raise PlanCollision(step.name, pair, float(traj.times[i]))
+
+
+def plan_pick(
+    kin: ArmKinematics,
+    collision: CellCollisionModel | None,
+    q_start: FloatArray,
+    grasp_position: FloatArray,
+    grasp_yaw: float,
+    opening_m: float,
+    place_position: FloatArray,
+    params: PlanParams | None = None,
+) -> PickPlan:
+    """The whole pick and place, checked.
+
+    Args:
+        grasp_position: TCP at closing [m], world.
+        grasp_yaw: Closing direction about world z [rad]; yaw + pi is used if nearer.
+        opening_m: Opening to approach with [m] (clipped to the stroke).
+        place_position: TCP above the place bin where the object is released [m], world.
+
+    Raises:
+        Unreachable, LimitViolation, PlanCollision: The first check that fails.
+    """
+    params = params or PlanParams()
+    spec, dt, scale = kin.spec, params.control_dt_s, params.speed_scale
+    joints = spec.arm_joints
+    observe = np.array(spec.observe)
+    seeds = [np.array(spec.home), observe]
+    pre = grasp_position + np.array([0.0, 0.0, params.pregrasp_height_m])
+    q_pre, yaw = solve_top_down(kin, pre, grasp_yaw, np.array(spec.home), seeds)
+    T_pre, T_grasp = top_down(pre, yaw), top_down(grasp_position, yaw)
+    safe = grasp_position.copy()
+    safe[2] = max(params.safe_height_m, pre[2])
+    T_safe = top_down(safe, yaw)
+    approach = cartesian_line(
+        kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach"
+    )
+    q_grasp = approach.positions[-1]
+    # Two ways to go from the grasp to above the place bin; the faster is kept: stop at the safe
+    # height, or end the lift still rising at half the line speed and start the transfer from that
+    # motion (refused outright when braking from it would leave a joint limit).
+    lift_rest = cartesian_line(
+        kin, q_grasp, T_grasp, T_safe, dt, params.line_speed_m_s, params.line_accel_m_s2, "lift"
+    )
+    lift_moving = cartesian_line(
+        kin,
+        q_grasp,
+        T_grasp,
+        T_safe,
+        dt,
+        params.line_speed_m_s,
+        params.line_accel_m_s2,
+        "lift",
+        end_speed=0.5 * params.line_speed_m_s,
+    )
+    above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
+    q_place = solve(kin, top_down(above_place, yaw), lift_rest.positions[-1], seeds)
+    options = [
+        (lift_rest, joint_move(lift_rest.positions[-1], q_place, kin.limits, joints, dt, scale, "transfer"))
+    ]
+    with contextlib.suppress(LimitViolation):
+        options.append(
+            (
+                lift_moving,
+                joint_move(
+                    lift_moving.positions[-1],
+                    q_place,
+                    kin.limits,
+                    joints,
+                    dt,
+                    scale,
+                    "transfer",
+                    v_start=lift_moving.velocities[-1],
+                ),
+            )
+        )
+    lift, transfer = min(options, key=lambda o: o[0].duration + o[1].duration)
+    width = float(np.clip(opening_m, spec.gripper.closed_width_m, spec.gripper.max_width_m))
+    plan = PickPlan(
+        steps=[
+            Step("open", gripper="open", width_m=width),
+            Step("pregrasp", joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp")),
+            Step("approach", approach),
+            Step("close", gripper="close"),
+            Step("lift", lift),
+            Step("transfer", transfer),
+            Step("release", gripper="open", width_m=spec.gripper.max_width_m),
+            Step("retreat", joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
+        ],
+        grasp_yaw=yaw,
+    )
+    if collision is not None:
+        for step in plan.steps:
+            check_collisions(collision, step, params.collision_step_s)
+    return plan

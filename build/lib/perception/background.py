@@ -1,0 +1,130 @@
+"""Background models of the empty bin and foreground masks.
+
+Depth (seed 000): per-pixel median of a few empty-bin frames; a pixel is foreground where the
+scene is closer than the background by more than a threshold (8 mm by default, the seed's 8 Kinect
+units). NaN-aware: pixels with no valid background or no valid reading are never foreground.
+RGB (seed 004): an OpenCV Gaussian-mixture model trained on the empty-bin frames, frozen after.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Literal, Protocol
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+from pydantic import Field
+
+from drivers.base import RGBDFrame
+from drivers.errors import CellError
+from drivers.params import StrictParams
+
+Mask = npt.NDArray[np.bool_]
+
+
+class BackgroundError(CellError):
+    """A background model could not be built or does not match the frame."""
+
+
+class BackgroundParams(StrictParams):
+    method: Literal["depth", "rgb_gmm"] = "depth"
+    threshold_m: float = Field(0.008, gt=0.0, description="depth closer than background by this [m]")
+    min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of frames valid per pixel")
+    open_kernel_px: int = Field(3, ge=1, le=31, description="morphological opening (odd) [px]")
+    min_region_px: int = Field(40, ge=1, description="smaller blobs are noise [px]")
+    gmm_history: int = Field(50, ge=2)
+    gmm_var_threshold: float = Field(25.0, gt=0.0)
+
+
+class BackgroundModel(Protocol):
+    """What the pipeline needs from a background model."""
+
+    depth: npt.NDArray[np.float32]  # (H, W) background depth [m], NaN where unknown
+
+    def foreground(self, frame: RGBDFrame) -> Mask: ...
+
+    def refresh(self, frames: Sequence[RGBDFrame]) -> None: ...
+
+
+def _median_depth(frames: Sequence[RGBDFrame], min_valid_fraction: float) -> npt.NDArray[np.float32]:
+    if not frames:
+        raise BackgroundError("a background needs at least one frame of the empty bin")
+    shapes = {f.depth.shape for f in frames}
+    if len(shapes) != 1:
+        raise BackgroundError(f"background frames differ in size: {sorted(shapes)}")
+    stack = np.stack([f.depth for f in frames])
+    valid_fraction = np.isfinite(stack).mean(axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN pixels stay NaN
+        median = np.nanmedian(stack, axis=0).astype(np.float32)
+    median[valid_fraction < min_valid_fraction] = np.nan
+    return median
+
+
+def _clean(mask: Mask, params: BackgroundParams) -> Mask:
+    k = params.open_kernel_px
+    if k > 1:
+        kernel = np.ones((k, k), np.uint8)
+        mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)
+    return mask
+
+
+class DepthBackground:
+    """Median depth of the empty bin; foreground = valid and closer by more than the threshold."""
+
+    def __init__(self, frames: Sequence[RGBDFrame], params: BackgroundParams | None = None) -> None:
+        self.params = params or BackgroundParams()
+        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+
+    def refresh(self, frames: Sequence[RGBDFrame]) -> None:
+        """Rebuild from new frames of the bin known to be empty (drift, moved bin)."""
+        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+
+    def height(self, frame: RGBDFrame) -> npt.NDArray[np.float32]:
+        """(H, W) height above the background [m]; NaN where either is unknown."""
+        self._check(frame)
+        return self.depth - frame.depth
+
+    def foreground(self, frame: RGBDFrame) -> Mask:
+        with np.errstate(invalid="ignore"):
+            mask = self.height(frame) > self.params.threshold_m  # NaN compares False
+        return _clean(mask, self.params)
+
+    def _check(self, frame: RGBDFrame) -> None:
+        if frame.depth.shape != self.depth.shape:
+            raise BackgroundError(f"frame is {frame.depth.shape}, background is {self.depth.shape}")
+
+
+class RgbGmmBackground:
+    """Gaussian-mixture colour background (seed 004), learned from empty-bin frames then frozen.
+
+    Shadows the model flags are not foreground. Depth is still kept for object heights.
+    """
+
+    def __init__(self, frames: Sequence[RGBDFrame], params: BackgroundParams | None = None) -> None:
+        self.params = params or BackgroundParams(method="rgb_gmm")
+        self.refresh(frames)
+
+    def refresh(self, frames: Sequence[RGBDFrame]) -> None:
+        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+        self._gmm = cv2.createBackgroundSubtractorMOG2(
+            history=self.params.gmm_history, varThreshold=self.params.gmm_var_threshold, detectShadows=True
+        )
+        for _ in range(max(1, self.params.gmm_history // max(1, len(frames)))):
+            for f in frames:
+                self._gmm.apply(f.rgb, learningRate=-1)
+
+    def foreground(self, frame: RGBDFrame) -> Mask:
+        if frame.depth.shape != self.depth.shape:
+            raise BackgroundError(f"frame is {frame.depth.shape}, background is {self.depth.shape}")
+        labels = self._gmm.apply(frame.rgb, learningRate=0)
+        return _clean(np.asarray(labels) == 255, self.params)  # 127 marks shadows
+
+
+def make_background(frames: Sequence[RGBDFrame], params: BackgroundParams) -> BackgroundModel:
+    """The background model the config selects."""
+    if params.method == "rgb_gmm":
+        return RgbGmmBackground(frames, params)
+    return DepthBackground(frames, params)

@@ -1,0 +1,122 @@
+"""Pixel <-> camera-ray geometry with the full pinhole + Brown-Conrady model.
+
+The thesis (seed 001) assumed a parallel projection and misplaced fingers near the image border;
+pickcell deprojects every pixel through the intrinsics and undoes lens distortion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from drivers.base import CameraIntrinsics
+from drivers.transforms import transform_points
+from perception.types import GraspPose, GraspRect
+
+FloatArray = npt.NDArray[np.float64]
+UNDISTORT_ITERATIONS = 8
+
+
+def distort_normalized(xy: FloatArray, K: CameraIntrinsics) -> FloatArray:
+    """Apply lens distortion to normalised image coordinates (..., 2)."""
+    k1, k2, p1, p2, k3 = K.distortion
+    x, y = xy[..., 0], xy[..., 1]
+    r2 = x * x + y * y
+    radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return np.stack([xd, yd], axis=-1)
+
+
+def undistort_normalized(xy_d: FloatArray, K: CameraIntrinsics) -> FloatArray:
+    """Invert :func:`distort_normalized` by fixed-point iteration (..., 2).
+
+    Converges to well under a micro-pixel for the mild distortion of RGB-D cameras.
+    """
+    if not K.is_distorted:
+        return xy_d.copy()
+    xy = xy_d.copy()
+    for _ in range(UNDISTORT_ITERATIONS):
+        xy = xy + (xy_d - distort_normalized(xy, K))
+    return xy
+
+
+def project(points_camera: FloatArray, K: CameraIntrinsics) -> FloatArray:
+    """Camera-frame points (..., 3) [m] to pixel coordinates (..., 2) [px]."""
+    pts = np.asarray(points_camera, dtype=float)
+    xy = pts[..., :2] / pts[..., 2:3]
+    xy_d = distort_normalized(xy, K) if K.is_distorted else xy
+    return np.stack([K.fx * xy_d[..., 0] + K.cx, K.fy * xy_d[..., 1] + K.cy], axis=-1)
+
+
+def deproject(uv: FloatArray, depth: FloatArray | float, K: CameraIntrinsics) -> FloatArray:
+    """Pixel coordinates (..., 2) [px] and z-depth (...) [m] to camera-frame points (..., 3) [m]."""
+    uv = np.asarray(uv, dtype=float)
+    xy_d = np.stack([(uv[..., 0] - K.cx) / K.fx, (uv[..., 1] - K.cy) / K.fy], axis=-1)
+    xy = undistort_normalized(xy_d, K)
+    z = np.asarray(depth, dtype=float)
+    return np.concatenate([xy * z[..., None], np.broadcast_to(z, xy.shape[:-1])[..., None]], axis=-1)
+
+
+def grasp_poses(
+    rects: list[GraspRect],
+    top_depth: FloatArray,
+    approach_depth: FloatArray,
+    object_height: FloatArray,
+    T_world_camera: FloatArray,
+    K: CameraIntrinsics,
+) -> list[GraspPose]:
+    """World grasps from image grasps, deprojected with perspective and distortion.
+
+    The centre and both finger faces of each rect are deprojected at its object's top depth
+    ``top_depth`` (N,) [m] and moved to the world; the TCP then goes ``approach_depth`` (N,) [m]
+    below that point along world -z. Yaw comes from the two finger points in the world, so a
+    tilted camera or lens distortion does not skew it, folded into (-pi/2, pi/2] by the
+    gripper's symmetry. Scores are the rects' own.
+    """
+    if not rects:
+        return []
+    centres = np.array([r.center for r in rects])  # (N, 2)
+    half = (
+        np.array([[np.cos(r.angle), np.sin(r.angle)] for r in rects])
+        * np.array([r.opening / 2 for r in rects])[:, None]
+    )
+    uv = np.stack([centres, centres - half, centres + half], axis=1)  # (N, 3, 2)
+    z = np.repeat(np.asarray(top_depth, dtype=float)[:, None], 3, axis=1)
+    pts = transform_points(T_world_camera, deproject(uv, z, K))  # (N, 3, 3)
+    closing = pts[:, 2] - pts[:, 1]
+    yaw = np.arctan2(closing[:, 1], closing[:, 0])
+    yaw = np.where(yaw <= -np.pi / 2, yaw + np.pi, np.where(yaw > np.pi / 2, yaw - np.pi, yaw))
+    position = pts[:, 0] - np.outer(approach_depth, [0.0, 0.0, 1.0])
+    opening = np.linalg.norm(closing[:, :2], axis=1)
+    return [
+        GraspPose(
+            position[i],
+            float(yaw[i]),
+            float(opening[i]),
+            float(approach_depth[i]),
+            float(object_height[i]),
+            r.score,
+            r,
+        )
+        for i, r in enumerate(rects)
+    ]
+
+
+def box_footprint_mask(
+    corners_world: FloatArray, T_world_camera: FloatArray, K: CameraIntrinsics
+) -> npt.NDArray[np.bool_]:
+    """(H, W) mask of the image area covered by world points (N, 3) (their projected hull).
+
+    Used to limit detection to the pick bin: the bin's inner corners at its floor and rim.
+    """
+    import cv2  # local: geometry is otherwise numpy-only
+
+    T_camera_world = np.linalg.inv(T_world_camera)
+    pts = corners_world @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
+    uv = project(pts[pts[:, 2] > 0], K)
+    mask = np.zeros((K.height, K.width), np.uint8)
+    if len(uv) >= 3:
+        hull = cv2.convexHull(np.round(uv).astype(np.int32))
+        cv2.fillConvexPoly(mask, hull, 1)
+    return mask.astype(bool)

@@ -1,0 +1,198 @@
+"""From grasp lines to trimmed, collision-free, antipodal image grasps (thesis chapter 2.5).
+
+Generators propose lines (centre and closing direction) at the gripper's full opening. All lines
+of a frame are checked in one vectorised pass, each sampled pixel by pixel against the frame's
+label image:
+
+1. drop lines whose ends lie on their object (it is wider than the stroke there);
+2. trim each end toward the object, leaving ``contact_margin`` between finger and object;
+3. drop lines whose finger footprints touch another region that is not clearly lower (its top
+   less than ``clearance`` below this region's top); a lower neighbour is left to validation,
+   which measures the depth under each finger;
+4. antipodal check: at the outer two contacts (where the line enters and leaves the object) the
+   closing direction must lie inside the friction cone of the surface normal.
+
+Normals come from the gradient of the smoothed foreground mask; on a boundary shared with a
+touching object that gradient vanishes, so such contacts fail the test (the neighbour is in the
+way there anyway).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from perception.types import GraspRect
+
+FloatArray = npt.NDArray[np.float64]
+NORMAL_PAD = 6  # [px] around the regions' bounding box, so normals exist at every contact
+
+
+@dataclass(frozen=True)
+class LineBatch:
+    """Candidate lines of a frame, one row per line; sizes in pixels at each region's depth.
+
+    Attributes:
+        centres: (N, 2) [px]. dirs: (N, 2) unit closing directions.
+        labels: (N,) region label of each line. sources: (N,) index into the source names.
+        half_opening: (N,) half the gripper's stroke [px].
+        margin, finger_width, finger_thickness: (N,) [px].
+    """
+
+    centres: FloatArray
+    dirs: FloatArray
+    labels: npt.NDArray[np.int32]
+    sources: npt.NDArray[np.int32]
+    half_opening: npt.NDArray[np.int64]
+    margin: FloatArray
+    finger_width: FloatArray
+    finger_thickness: FloatArray
+
+
+SOBEL_TAPS = ((-1, 1.0), (0, 2.0), (1, 1.0))  # 3x3 Sobel: (offset across the derivative, weight)
+
+
+@dataclass(frozen=True)
+class NormalField:
+    """Outward unit normals of the smoothed foreground, evaluated only where they are asked for.
+
+    The 3x3 Sobel gradient is taken at the requested points alone (a gather of their
+    neighbours), so the cost follows the number of contacts, not the window's area.
+    """
+
+    smooth: npt.NDArray[np.float32]  # blurred foreground (0..1) over the window
+    origin: tuple[int, int]  # (u, v) of the window's top-left pixel
+
+    def at(self, pts: FloatArray) -> FloatArray:
+        """Normals (N, 2) at image points (N, 2)."""
+        h, w = self.smooth.shape
+        u = np.clip(np.rint(pts[:, 0] - self.origin[0]).astype(np.intp), 1, w - 2)
+        v = np.clip(np.rint(pts[:, 1] - self.origin[1]).astype(np.intp), 1, h - 2)
+        s = self.smooth
+        gx = np.zeros(len(pts))
+        gy = np.zeros(len(pts))
+        for offset, weight in SOBEL_TAPS:
+            gx += weight * (s[v + offset, u + 1] - s[v + offset, u - 1])
+            gy += weight * (s[v + 1, u + offset] - s[v - 1, u + offset])
+        norm = np.hypot(gx, gy) + 1e-6
+        return np.stack([-gx / norm, -gy / norm], axis=1)  # the gradient points into the object
+
+
+def normal_field(labels: npt.NDArray[np.int32], window: tuple[int, int, int, int]) -> NormalField:
+    """Normals of ``labels > 0`` inside ``window`` = (x0, y0, x1, y1), padded and clipped."""
+    h, w = labels.shape
+    x0, y0 = max(window[0] - NORMAL_PAD, 0), max(window[1] - NORMAL_PAD, 0)
+    x1, y1 = min(window[2] + NORMAL_PAD, w), min(window[3] + NORMAL_PAD, h)
+    m = (labels[y0:y1, x0:x1] > 0).astype(np.float32)
+    return NormalField(np.asarray(cv2.GaussianBlur(m, (5, 5), 1.2), dtype=np.float32), (x0, y0))
+
+
+def sample_pixels(
+    image: npt.NDArray[Any], pts: FloatArray, outside: float
+) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
+    """Nearest-pixel values of ``image`` at ``pts`` (..., 2) [u, v], ``outside`` off the image.
+
+    Returns the values (same dtype as ``image``) and where the points fall inside the image.
+    """
+    h, w = image.shape
+    u = np.rint(pts[..., 0]).astype(np.intp)
+    v = np.rint(pts[..., 1]).astype(np.intp)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    # Clamp, read everything in one gather, then overwrite what fell outside.
+    values = image[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    values[~inside] = outside
+    return values, inside
+
+
+_ALONG, _ACROSS = np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5))
+FOOTPRINT_ALONG = _ALONG.ravel()  # sample offsets in finger thicknesses, outward from the face
+FOOTPRINT_ACROSS = _ACROSS.ravel()  # and in finger widths, across the closing direction
+SIDES = np.array([-1.0, 1.0])
+
+
+def finger_samples(
+    centres: FloatArray,
+    dirs: FloatArray,
+    half_open: FloatArray,
+    thickness_px: FloatArray | float,
+    width_px: FloatArray | float,
+) -> FloatArray:
+    """Sample points (N, 2, S, 2) covering both finger footprints, outward from the inner faces.
+
+    ``thickness_px`` and ``width_px`` are scalars or (N,) arrays (each candidate's own scale).
+    """
+    n = len(centres)
+    perp = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
+    a = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * FOOTPRINT_ALONG  # (N, S)
+    c = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * FOOTPRINT_ACROSS
+    # Outward distance from the centre of each sample, for both fingers (sign -1, +1): (N, 2, S).
+    outward = half_open[:, None, None] + a[:, None, :]
+    signed = outward * SIDES[None, :, None]
+    return (
+        centres[:, None, None, :]
+        + signed[..., None] * dirs[:, None, None, :]
+        + c[:, None, :, None] * perp[:, None, None, :]
+    )
+
+
+def grasps_from_lines(
+    lines: LineBatch,
+    labels: npt.NDArray[np.int32],
+    normals: NormalField,
+    cone_rad: float,
+    source_names: tuple[str, ...],
+    top_depth: FloatArray,
+    clearance_m: float,
+) -> list[GraspRect]:
+    """Trim, collision-check and antipodal-check every line of the frame at once.
+
+    ``top_depth`` (max label + 1,) holds each region's top depth [m] by label.
+    """
+    n = len(lines.centres)
+    if n == 0:
+        return []
+    reach = int(lines.half_opening.max())
+    t = np.arange(-reach, reach + 1, dtype=np.float64)
+    pts = lines.centres[:, None, :] + t[None, :, None] * lines.dirs[:, None, :]  # (N, L, 2)
+    values, _ = sample_pixels(labels, pts, 0)
+    within = np.abs(t)[None, :] <= lines.half_opening[:, None]
+    own = (values == lines.labels[:, None]) & within
+    rows = np.arange(n)
+    ends_free = ~own[rows, reach - lines.half_opening] & ~own[rows, reach + lines.half_opening]
+    keep = own.any(axis=1) & ends_free
+    if not keep.any():
+        return []
+    idx = np.nonzero(keep)[0]
+    own, pts, dirs = own[idx], pts[idx], lines.dirs[idx]
+    first = own.argmax(axis=1)
+    last = own.shape[1] - 1 - own[:, ::-1].argmax(axis=1)
+    k = np.arange(len(idx))
+    entry, exit_ = pts[k, first], pts[k, last]
+    inner = (last - first) / 2.0 + 0.5 + lines.margin[idx]  # half the trimmed opening
+    mid = (entry + exit_) / 2.0
+    samples = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
+    hit, _ = sample_pixels(labels, samples, 0)
+    own_label = lines.labels[idx][:, None, None]
+    in_the_way = top_depth[hit] < top_depth[own_label] + clearance_m  # label 0 is +inf: free
+    clear = ~((hit != own_label) & in_the_way).reshape(len(idx), -1).any(axis=1)
+    cos_cone = np.cos(cone_rad)
+    antipodal = ((normals.at(entry) * -dirs).sum(axis=1) >= cos_cone) & (
+        (normals.at(exit_) * dirs).sum(axis=1) >= cos_cone
+    )
+    ok = np.nonzero(clear & antipodal)[0]
+    angles = np.arctan2(dirs[:, 1], dirs[:, 0]) % np.pi
+    return [
+        GraspRect(
+            (float(mid[i, 0]), float(mid[i, 1])),
+            float(angles[i]),
+            float(2 * inner[i]),
+            float(lines.finger_width[idx[i]]),
+            source_names[int(lines.sources[idx[i]])],
+            int(lines.labels[idx[i]]),
+        )
+        for i in ok
+    ]

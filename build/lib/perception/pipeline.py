@@ -1,0 +1,167 @@
+"""One frame in, ranked validated world grasps out: the perception pipeline.
+
+background -> regions -> candidates (configured generators) -> validation -> scoring -> ranking ->
+pixel to world. Pure: it works on frames and arrays only, and a frame with nothing graspable
+returns an empty result with the reason, never an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+from pydantic import Field
+
+from drivers.base import RGBDFrame
+from drivers.params import StrictParams
+from perception.background import BackgroundModel, BackgroundParams
+from perception.candidates import CandidateParams, frame_candidates
+from perception.geometry import grasp_poses
+from perception.gripper import GripperGeometry
+from perception.regions import find_regions
+from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
+from perception.segmentation import SegmentationParams, edge_cut
+from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
+from perception.validation import validate
+
+MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale background
+
+
+class PerceptionParams(StrictParams):
+    background: BackgroundParams = BackgroundParams()
+    segmentation: SegmentationParams = SegmentationParams()
+    candidates: CandidateParams = CandidateParams()
+    gripper: GripperGeometry = GripperGeometry()
+    scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = "heuristic"
+    scorer_weights: str | None = Field(
+        None, description="cnn scorers: weights file; default the shipped perception/data/grasp_cnn.pt"
+    )
+    min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="valid depth under each finger")
+    avoid_radius_m: float = Field(
+        0.015, ge=0.0, description="grasps this close to a failed one are skipped [m]"
+    )
+    avoid_angle_deg: float = Field(20.0, ge=0.0, le=90.0)
+    seed: int = 0
+
+
+def make_scorer(params: PerceptionParams) -> GraspScorer:
+    """The configured scorer; a CNN scorer loads (and checks) its weights here, at startup.
+
+    Raises:
+        ModelError: The CNN's weights are missing or do not fit.
+    """
+    if params.scorer == "random":
+        return RandomScorer(params.seed)
+    if params.scorer in ("cnn", "cnn+heuristic"):
+        from perception.model import DEFAULT_WEIGHTS, load_model  # torch only when asked for
+
+        path = Path(params.scorer_weights) if params.scorer_weights else DEFAULT_WEIGHTS
+        return CnnScorer(load_model(path), blend=params.scorer == "cnn+heuristic")
+    return HeuristicScorer()
+
+
+def _near_failed(pose: GraspPose, avoid: Sequence[GraspPose], radius: float, angle_rad: float) -> bool:
+    for failed in avoid:
+        gap = abs((pose.yaw - failed.yaw + np.pi / 2) % np.pi - np.pi / 2)
+        if np.linalg.norm(pose.position[:2] - failed.position[:2]) < radius and gap < angle_rad:
+            return True
+    return False
+
+
+class GraspDetector:
+    """Runs the pipeline on frames against one background model."""
+
+    def __init__(
+        self, params: PerceptionParams, background: BackgroundModel, scorer: GraspScorer | None = None
+    ) -> None:
+        self.params = params
+        self.background = background
+        self.scorer = scorer or make_scorer(params)
+        self.roi: npt.NDArray[np.bool_] | None = None  # (H, W): only here can objects be (the pick bin)
+
+    def detect(self, frame: RGBDFrame, avoid: Sequence[GraspPose] = ()) -> Detection:
+        """Ranked validated grasps of ``frame``; ``avoid`` holds grasps that failed before."""
+        t0 = time.perf_counter()
+        timings: dict[str, float] = {}
+
+        def lap(name: str) -> None:
+            nonlocal t0
+            now = time.perf_counter()
+            timings[name] = 1000 * (now - t0)
+            t0 = now
+
+        depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
+        if not np.isfinite(depth).any():
+            return Detection([], [], [], "no valid depth in the frame", timings)
+        height = self.background.depth - depth
+        mask = self.background.foreground(frame)
+        if self.roi is not None:
+            mask &= self.roi
+        fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
+        if fraction > MAX_FOREGROUND_FRACTION:
+            return Detection(
+                [],
+                [],
+                [],
+                f"foreground covers {100 * fraction:.0f}% of the frame (camera blocked or background stale)",
+                timings,
+            )
+        lap("background")
+        seg = self.params.segmentation
+        cut = edge_cut(mask, depth, frame.rgb, seg)
+        regions, labels = find_regions(
+            mask, height, depth, self.params.background.min_region_px, cut, seg.regrow_px
+        )
+        lap("regions")
+        if not regions:
+            return Detection([], [], [], "no object regions", timings)
+        by_label = {r.label: r for r in regions}
+        fx = frame.intrinsics.fx
+        rects = frame_candidates(regions, labels, self.params.gripper, fx, self.params.candidates)
+        lap("candidates")
+        valid, rejected = validate(
+            rects, by_label, depth, height, fx, self.params.gripper, self.params.min_valid_fraction
+        )
+        lap("validation")
+        if not valid:
+            reason = "no candidate grasps" if not rects else "no candidate passed validation"
+            return Detection([], rejected, regions, reason, timings)
+        scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
+        order = rank_order(np.array([v.region.height for v in valid]), scores)
+        lap("scoring")
+        ranked = [valid[i] for i in order]
+        rects = [
+            GraspRect(
+                v.rect.center,
+                v.rect.angle,
+                v.rect.opening,
+                v.rect.finger_width,
+                v.rect.source,
+                v.rect.region,
+                float(scores[i]),
+            )
+            for v, i in zip(ranked, order, strict=True)
+        ]
+        poses = grasp_poses(
+            rects,
+            np.array([v.region.top_depth for v in ranked]),
+            np.array([v.approach_depth_m for v in ranked]),
+            np.array([v.region.height for v in ranked]),
+            frame.T_world_camera,
+            frame.intrinsics,
+        )
+        angle = np.deg2rad(self.params.avoid_angle_deg)
+        grasps: list[GraspPose] = []
+        for pose in poses:
+            if avoid and _near_failed(pose, avoid, self.params.avoid_radius_m, angle):
+                rejected.append(Rejected(pose.rect, Reject.AVOIDED))
+            else:
+                grasps.append(pose)
+        lap("to_world")
+        reason = "" if grasps else "every valid grasp is near one that failed"
+        return Detection(grasps, rejected, regions, reason, timings)

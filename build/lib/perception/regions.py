@@ -1,0 +1,109 @@
+"""Connected foreground regions with the shape facts the grasp generators need."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from perception.segmentation import regrow
+from perception.types import Region
+
+HEIGHT_PERCENTILE = 90.0  # robust top of a region: ignores noise spikes and edge pixels
+
+
+def principal_angle(points_uv: npt.NDArray[np.float64]) -> float:
+    """Angle of the major axis of a point set (N, 2) [rad], in [0, pi)."""
+    centred = points_uv - points_uv.mean(axis=0)
+    cov = centred.T @ centred / max(len(points_uv) - 1, 1)
+    # Closed form for a 2x2 symmetric matrix: angle of the largest eigenvector.
+    angle = 0.5 * np.arctan2(2 * cov[0, 1], cov[0, 0] - cov[1, 1])
+    return float(angle % np.pi)
+
+
+def _moments_angle(m: dict[str, float]) -> float:
+    """Major-axis angle [rad] of a binary mask from its central second moments."""
+    return float((0.5 * np.arctan2(2 * m["mu11"], m["mu20"] - m["mu02"])) % np.pi)
+
+
+def _quantile(values: npt.NDArray[np.float32], q: float) -> float:
+    """The q-th percentile by selection (no full sort), nearest rank."""
+    k = min(len(values) - 1, max(0, round(q / 100.0 * (len(values) - 1))))
+    return float(np.partition(values, k)[k])
+
+
+def find_regions(
+    mask: npt.NDArray[np.bool_],
+    height: npt.NDArray[np.float32],
+    depth: npt.NDArray[np.float32],
+    min_area: int,
+    cut: npt.NDArray[np.bool_] | None = None,
+    regrow_px: int = 0,
+) -> tuple[list[Region], npt.NDArray[np.int32]]:
+    """Label ``mask`` (H, W) into regions; returns them and the (H, W) label image (0 = none).
+
+    Args:
+        mask: Foreground.
+        height: Height above the background [m] (NaN where unknown).
+        depth: Camera depth [m] (NaN where invalid).
+        min_area: Blobs with fewer pixels are dropped (and left out of the label image).
+        cut: Foreground pixels on edges between objects (:func:`perception.segmentation.edge_cut`);
+            the mask is labelled without them, then they are grown back ``regrow_px`` into
+            the labels around them.
+    """
+    labels: npt.NDArray[np.int32] = np.zeros(mask.shape, dtype=np.int32)
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return [], labels
+    # Labelling only the foreground's bounding box is several times faster than the whole frame.
+    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    fg = mask[y0:y1, x0:x1]
+    seeds = fg if cut is None else fg & ~cut[y0:y1, x0:x1]
+    count, window, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
+        seeds.astype(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
+    )
+    window = np.asarray(window, dtype=np.int32)
+    kept = [label for label in range(1, count) if stats[label][4] >= min_area]
+    grow = 0 if cut is None else regrow_px
+    if grow:
+        keep = np.zeros(count, dtype=np.int32)
+        keep[kept] = kept
+        window = regrow(keep[window], fg, grow)
+    win_h, win_w = window.shape
+    regions: list[Region] = []
+    for label in kept:
+        sx, sy, sw, sh, _ = (int(v) for v in stats[label])
+        # A grown label reaches at most ``grow`` px beyond its seed's box.
+        gx, gy = max(0, sx - grow), max(0, sy - grow)
+        loose = window[gy : min(win_h, sy + sh + grow), gx : min(win_w, sx + sw + grow)] == label
+        bx, by, w, h = cv2.boundingRect(loose.astype(np.uint8))
+        crop = loose[by : by + h, bx : bx + w]
+        x, y = gx + bx + x0, gy + by + y0
+        region_height = height[y : y + h, x : x + w][crop]
+        region_depth = depth[y : y + h, x : x + w][crop]
+        finite_h = region_height[np.isfinite(region_height)]
+        finite_d = region_depth[np.isfinite(region_depth)]
+        if finite_h.size == 0 or finite_d.size == 0:
+            continue
+        crop_u8 = crop.astype(np.uint8)
+        contours, _ = cv2.findContours(crop_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        contour = max(contours, key=len).reshape(-1, 2) + np.array([x, y])
+        hull = cv2.convexHull(contour.astype(np.int32)).reshape(-1, 2)
+        labels[y : y + h, x : x + w][crop] = label
+        moments = cv2.moments(crop_u8, binaryImage=True)
+        area = int(moments["m00"])
+        regions.append(
+            Region(
+                label=label,
+                bbox=(x, y, w, h),
+                mask=crop,
+                contour=contour.astype(np.int32),
+                hull=hull.astype(np.int32),
+                area=area,
+                centroid=(x + moments["m10"] / area, y + moments["m01"] / area),
+                angle=_moments_angle(moments),
+                height=_quantile(finite_h, HEIGHT_PERCENTILE),
+                top_depth=_quantile(finite_d, 100.0 - HEIGHT_PERCENTILE),
+            )
+        )
+    return regions, labels

@@ -1,0 +1,99 @@
+"""Grasp scoring: the thesis's heuristic (section 3.6.2), a random baseline, seed 000's CNN, and
+the interface.
+
+Heuristic: s = (s_dist + s_angle) / 2 with
+- s_dist = (d_max - d_CoM) / d_max, d_CoM the grasp centre's distance to the region's centre of
+  mass. The thesis chose d_max = 300 px as half its largest objects' length (600 px); pickcell
+  scales d_max the same way per region (half its longest bounding-box side), so the score does
+  not depend on image resolution or camera height.
+- s_angle = (45 - gap) / 45 with gap the smallest angle [deg] between the closing direction and
+  either principal axis. (The thesis's printed formula takes alpha_diff mod 45, which would score a
+  44 degree gap as nearly worst and 46 degrees as nearly best; its text asks for the smallest
+  angle to an axis, which is what is implemented.)
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from drivers.base import RGBDFrame
+from perception.features import grasp_patches, standardise
+from perception.types import GraspRect, Region
+
+if TYPE_CHECKING:
+    from perception.model import TrainedModel
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class GraspScorer(Protocol):
+    """Scores candidates of one frame; higher is better. A learned scorer plugs in here."""
+
+    name: str
+
+    def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray: ...
+
+
+def heuristic_scores(rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
+    """The thesis's grasp score for each rect, in [0, 1]."""
+    if not rects:
+        return np.zeros(0)
+    out = np.empty(len(rects))
+    for i, rect in enumerate(rects):
+        region = regions[rect.region]
+        d_max = max(max(region.bbox[2], region.bbox[3]) / 2.0, 1.0)
+        d_com = float(np.hypot(rect.center[0] - region.centroid[0], rect.center[1] - region.centroid[1]))
+        s_dist = max(0.0, (d_max - d_com) / d_max)
+        diff = np.rad2deg(region.angle - rect.angle) % 90.0
+        gap = min(diff, 90.0 - diff)
+        s_angle = (45.0 - gap) / 45.0
+        out[i] = (s_dist + s_angle) / 2.0
+    return out
+
+
+class HeuristicScorer:
+    name = "heuristic"
+
+    def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
+        return heuristic_scores(rects, regions)
+
+
+class RandomScorer:
+    """Uniform random scores: seed 000's MIP-alone baseline (a random pair of centroids)."""
+
+    name = "random"
+
+    def __init__(self, seed: int = 0) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
+        return self._rng.random(len(rects))
+
+
+class CnnScorer:
+    """Seed 000's CNN: the probability that the grasp holds, from the candidate's patch.
+
+    With ``blend`` the thesis's heuristic is averaged in (``cnn+heuristic``). Torch runs on one
+    thread: a frame's batch is a few dozen patches, and the cell's other work needs the cores.
+    """
+
+    def __init__(self, model: TrainedModel, blend: bool = False) -> None:
+        self.model = model
+        self.blend = blend
+        self.name = "cnn+heuristic" if blend else "cnn"
+        import torch
+
+        torch.set_num_threads(1)
+
+    def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
+        patches = standardise(grasp_patches(frame, rects, regions), self.model.mean, self.model.std)
+        p = self.model.success_probability(patches)
+        return (p + heuristic_scores(rects, regions)) / 2.0 if self.blend else p
+
+
+def rank_order(heights: FloatArray, scores: FloatArray) -> npt.NDArray[np.int64]:
+    """Indices sorted highest object first, then by score (thesis section 3.6.3)."""
+    return np.lexsort((-scores, -heights)).astype(np.int64)

@@ -1,0 +1,101 @@
+"""Foreground to labelled objects: touching objects part where depth or colour steps between them.
+
+Connected components of the foreground alone read touching objects as one region (the thesis's
+weak spot in clutter). Here the foreground is first cut along edges — a depth step larger than
+``depth_step_m`` within 3x3 px, or a colour step larger than ``colour_step`` in any channel —
+then labelled, and the cut pixels are grown back into the neighbouring labels, so every region
+keeps its full silhouette (contours, trimming and finger checks need the true outline). Pieces
+smaller than ``min_region_px`` are not seeds; they are grown over by their neighbours.
+
+Curved surfaces are steep at their rims, so a depth step alone would also shave a sphere's rim;
+the regrowth gives that rim back. A textured object can be over-cut by colour: raise
+``colour_step`` or set it to 0 for such objects.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+from pydantic import Field
+
+from drivers.params import StrictParams
+
+Mask = npt.NDArray[np.bool_]
+Labels = npt.NDArray[np.int32]
+KERNEL_3X3 = np.ones((3, 3), np.uint8)
+
+
+class SegmentationParams(StrictParams):
+    depth_step_m: float = Field(
+        0.0, ge=0.0, description="depth range within 3x3 px that separates objects [m]; 0 off"
+    )
+    chroma_step: float = Field(
+        0.12, ge=0.0, le=1.0, description="chromaticity range in 3x3 px that separates objects; 0 off"
+    )
+    regrow_px: int = Field(4, ge=0, le=20, description="how far cut pixels are grown back [px]")
+
+
+def _range_3x3(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """max - min over each pixel's 3x3 neighbourhood (per channel for colour)."""
+    return cv2.dilate(image, KERNEL_3X3) - cv2.erode(image, KERNEL_3X3)
+
+
+def chromaticity(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
+    """(r, g, b) / (r + g + b + 30): colour without brightness, so shading on one surface barely
+    moves it; the constant damps dark pixels, whose ratios are noise. OpenCV calls throughout:
+    NumPy reductions over the channel axis cost several times more here."""
+    f = rgb.astype(np.float32)
+    total = cv2.transform(f, np.ones((1, 3), np.float32)) + np.float32(30.0)
+    chroma: npt.NDArray[np.float32] = f * (np.float32(1.0) / total)[:, :, None]
+    return chroma
+
+
+def _max_channel(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+    """Per-pixel maximum over the three channels."""
+    return np.asarray(cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2]), dtype=np.float32)
+
+
+def edge_cut(
+    mask: Mask, depth: npt.NDArray[np.float32], rgb: npt.NDArray[np.uint8], params: SegmentationParams
+) -> Mask | None:
+    """Foreground pixels on a depth or colour step; None when both cuts are off or ``mask`` is empty.
+
+    Only the foreground's bounding box (padded by a pixel) is filtered, which keeps the cost in
+    proportion to what the bin holds rather than to the frame.
+    """
+    if params.depth_step_m <= 0 and params.chroma_step <= 0:
+        return None
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return None
+    h, w = mask.shape
+    y0, y1 = max(rows[0] - 1, 0), min(rows[-1] + 2, h)
+    x0, x1 = max(cols[0] - 1, 0), min(cols[-1] + 2, w)
+    win = (slice(y0, y1), slice(x0, x1))
+    edges = np.zeros((y1 - y0, x1 - x0), dtype=bool)
+    if params.depth_step_m > 0:
+        d = depth[win]
+        far = np.where(np.isfinite(d), d, np.float32(0.0))
+        near = np.where(np.isfinite(d), d, np.float32(1e3))
+        step = cv2.dilate(far, KERNEL_3X3) - cv2.erode(near, KERNEL_3X3)
+        edges |= (step > params.depth_step_m) & (step < 1e2)  # invalid neighbours are not steps
+    if params.chroma_step > 0:
+        edges |= _max_channel(_range_3x3(chromaticity(rgb[win]))) > params.chroma_step
+    # The outline against the floor is cut too (an interior-only cut leaves one-pixel bridges
+    # where a boundary between objects meets the outline); regrowth gives it back.
+    cut = np.zeros_like(mask)
+    cut[win] = edges & mask[win]
+    return cut
+
+
+def regrow(seeds: Labels, mask: Mask, iterations: int) -> Labels:
+    """Grow labels into unlabelled ``mask`` pixels, one 3x3 ring per iteration."""
+    grown = seeds.astype(np.uint16)
+    for _ in range(iterations):
+        free = mask & (grown == 0)
+        if not free.any():
+            break
+        dilated = cv2.dilate(grown, KERNEL_3X3)
+        grown = np.where(free, dilated, grown)
+    return grown.astype(np.int32)

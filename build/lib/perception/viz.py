@@ -1,0 +1,93 @@
+"""Annotated detection images like the papers' figures.
+
+Regions in green with their height, validated grasps in blue, rejected candidates in red with
+their reason codes, the chosen grasp thick in yellow.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from drivers.base import RGBDFrame
+from perception.types import Detection, GraspRect
+
+GREEN, BLUE, RED, YELLOW, WHITE = (60, 200, 60), (255, 140, 0), (40, 40, 230), (0, 230, 255), (255, 255, 255)
+SHORT = {
+    "nan_depth": "NaN",
+    "collision": "COL",
+    "too_wide": "WIDE",
+    "too_narrow": "NARROW",
+    "out_of_image": "OUT",
+    "no_depth_at_object": "NOD",
+    "avoided": "AVD",
+}
+
+
+def _draw_rect(
+    img: npt.NDArray[np.uint8], rect: GraspRect, colour: tuple[int, int, int], thickness: int
+) -> None:
+    c = np.asarray(rect.center)
+    d = rect.direction
+    p = np.array([-d[1], d[0]]) * rect.finger_width / 2
+    a, b = rect.finger_centres()
+    for face in (a, b):
+        pts = np.array([face + p, face - p], dtype=np.int32)
+        cv2.line(img, tuple(pts[0]), tuple(pts[1]), colour, thickness + 1, cv2.LINE_AA)
+    cv2.line(img, tuple(a.astype(int)), tuple(b.astype(int)), colour, thickness, cv2.LINE_AA)
+    cv2.circle(img, tuple(c.astype(int)), thickness + 1, colour, -1, cv2.LINE_AA)
+
+
+def annotate(frame: RGBDFrame, detection: Detection, scale: int = 2) -> npt.NDArray[np.uint8]:
+    """BGR image of ``frame`` with the detection drawn on it, upscaled ``scale`` times."""
+    bgr = np.ascontiguousarray(frame.rgb[:, :, ::-1])
+    resized = cv2.resize(bgr, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+    img: npt.NDArray[np.uint8] = np.asarray(resized, dtype=np.uint8)
+
+    def scaled(rect: GraspRect) -> GraspRect:
+        return GraspRect(
+            (rect.center[0] * scale, rect.center[1] * scale),
+            rect.angle,
+            rect.opening * scale,
+            rect.finger_width * scale,
+            rect.source,
+            rect.region,
+            rect.score,
+        )
+
+    for region in detection.regions:
+        cv2.polylines(img, [region.contour.reshape(-1, 1, 2) * scale], True, GREEN, 1, cv2.LINE_AA)
+        u, v = (int(x * scale) for x in region.centroid)
+        cv2.putText(
+            img,
+            f"{1000 * region.height:.0f}mm",
+            (u + 4, v - 4),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            GREEN,
+            1,
+            cv2.LINE_AA,
+        )
+    for rej in detection.rejected:
+        _draw_rect(img, scaled(rej.rect), RED, 1)
+    for pose in detection.grasps[1:]:
+        _draw_rect(img, scaled(pose.rect), BLUE, 1)
+    if detection.grasps:
+        _draw_rect(img, scaled(detection.grasps[0].rect), YELLOW, 3)
+    counts = Counter(SHORT[r.reason.value] for r in detection.rejected)
+    lines = [
+        f"{len(detection.regions)} regions, {len(detection.grasps)} valid grasps (blue, best yellow)",
+        "rejected (red): " + (", ".join(f"{k} {n}" for k, n in sorted(counts.items())) or "none"),
+    ]
+    if detection.reason:
+        lines.append(f"no grasp: {detection.reason}")
+    total = sum(detection.timings_ms.values())
+    lines.append(f"perception {total:.1f} ms")
+    for i, text in enumerate(lines):
+        y = 22 + 20 * i
+        cv2.putText(img, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(img, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WHITE, 1, cv2.LINE_AA)
+    return img
