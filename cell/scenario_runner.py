@@ -9,7 +9,6 @@ result of a scene depends only on its seed, not on the worker count or the order
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import time
@@ -25,7 +24,7 @@ from cell.journal import read_journal
 from cell.scenario_score import SceneScore, score_scene, summarise
 from cell.scenario_suite import Suite, load_suite
 from cell.session import JOURNAL
-from drivers.errors import ConfigError
+from drivers.errors import CellError, ConfigError
 from perception.pipeline import make_scorer
 
 
@@ -57,11 +56,20 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
 
     config = load_suite(job.suite_path).config_for(job.robot, job.scorer)
     root = Path(job.folder)
-    with contextlib.suppress(CellFault):  # journaled as a fault; the scene is scored as it stands
+    error = ""
+    try:
         run_session(config, 1, job.seed, None, root)
-    (session,) = [d for d in root.iterdir() if (d / JOURNAL).is_file()]
-    score = score_scene(read_journal(session / JOURNAL), job.seed)
-    return {"robot": job.robot, "session": str(session), **score.as_json()}
+    except CellFault:
+        pass  # journaled as a fault; the scene is scored as it stands
+    except CellError as exc:  # failed outside a scene (calibration, spawning): say so, run on
+        error = f"{type(exc).__name__}: {exc}"
+    sessions = [d for d in root.iterdir() if (d / JOURNAL).is_file()] if root.is_dir() else []
+    records = read_journal(sessions[0] / JOURNAL) if sessions else []
+    score = score_scene(records, job.seed)
+    result = {"robot": job.robot, "session": str(sessions[0]) if sessions else "", **score.as_json()}
+    if error and not result["fault"]:
+        result["fault"] = error
+    return result
 
 
 def _scene_from_json(data: dict[str, Any]) -> SceneScore:

@@ -67,6 +67,9 @@ class SuiteFile(StrictParams):
         default_factory=lambda: {r: f"../{r}_sim.yaml" for r in ROBOTS},
         description="robot name -> sim cell config (relative to the suite file)",
     )
+    robot_scene: dict[str, dict[str, Any]] = Field(
+        default_factory=dict, description="robot name -> further world.scene overrides for that robot only"
+    )
 
     @model_validator(mode="after")
     def _no_object_set_in_scene(self) -> SuiteFile:
@@ -86,6 +89,7 @@ class Suite:
         camera: Validated overrides of the camera's noise and calibration error.
         seeds: One scene per seed, in order.
         robots: Robot name -> sim config path.
+        robot_scene: Robot name -> scene overrides for that robot only (a smaller bin).
     """
 
     path: Path
@@ -96,6 +100,7 @@ class Suite:
     camera: dict[str, Any]
     seeds: tuple[int, ...]
     robots: dict[str, Path]
+    robot_scene: dict[str, dict[str, Any]]
 
     def config_for(self, robot: str, scorer: str | None = None) -> CellConfig:
         """The robot's sim config with this suite's scene, objects and camera applied (and
@@ -112,7 +117,8 @@ class Suite:
             raise ConfigError(base.path, "world.driver", "a scenario needs a sim_world cell")
         if camera is None or not isinstance(camera.params, SimKinectParams):
             raise ConfigError(base.path, "camera.driver", "a scenario needs the sim_kinect camera")
-        scene = _merged(SceneParams, world.params.scene, self.scene, self.path, ("scene",))
+        update = {**self.scene, **self.robot_scene.get(robot, {})}
+        scene = _merged(SceneParams, world.params.scene, update, self.path, ("robot_scene", robot))
         cam_update = {
             key: _merged(CAMERA_SECTIONS[key], getattr(camera.params, key), value, self.path, ("camera", key))
             for key, value in self.camera.items()
@@ -169,6 +175,10 @@ def load_suite(path: Path | str) -> Suite:
     camera = {k: v for k, v in top.camera.model_dump().items() if v}
     for key, value in camera.items():
         validate_params(CAMERA_SECTIONS[key], value, path, ("camera", key))
+    for robot, overrides in top.robot_scene.items():
+        if robot not in top.robots:
+            raise ConfigError(path, f"robot_scene.{robot}", f"no robot {robot!r} in robots")
+        validate_params(SceneParams, {**scene, **overrides}, path, ("robot_scene", robot))
     robots = {name: (folder / file).resolve() for name, file in top.robots.items()}
     for name, file in robots.items():
         if not file.is_file():
@@ -180,4 +190,6 @@ def load_suite(path: Path | str) -> Suite:
     )
     if not seeds:
         raise ConfigError(path, "seeds", "no seeds listed")
-    return Suite(path, top.name, top.description, top.paper, scene, camera, seeds, robots)
+    return Suite(
+        path, top.name, top.description, top.paper, scene, camera, seeds, robots, dict(top.robot_scene)
+    )

@@ -11,7 +11,16 @@ from pathlib import Path
 
 
 class CellError(Exception):
-    """Root of every error pickcell raises on purpose."""
+    """Root of every error pickcell raises on purpose.
+
+    Subclasses take their facts as constructor arguments; ``__reduce__`` rebuilds them from those
+    (kept in ``_init_args``), so errors cross process boundaries (scenario workers) intact.
+    """
+
+    _init_args: tuple[object, ...] = ()
+
+    def __reduce__(self) -> tuple[type[CellError], tuple[object, ...]]:
+        return (type(self), self._init_args or self.args)
 
 
 class ConfigError(CellError):
@@ -24,6 +33,7 @@ class ConfigError(CellError):
     """
 
     def __init__(self, file: Path | str | None, key: str, reason: str) -> None:
+        self._init_args = (file, key, reason)
         self.file = Path(file) if file is not None else None
         self.key = key
         self.reason = reason
@@ -35,6 +45,7 @@ class DriverError(CellError):
     """A driver failed while talking to its device (sim or real)."""
 
     def __init__(self, driver: str, reason: str) -> None:
+        self._init_args = (driver, reason)
         self.driver = driver
         self.reason = reason
         super().__init__(f"driver {driver!r}: {reason}")
@@ -52,3 +63,4 @@ class DriverTimeout(DriverError):
         self.operation = operation
         self.timeout_s = timeout_s
         super().__init__(driver, f"{operation} did not finish within {timeout_s:.3g} s")
+        self._init_args = (driver, operation, timeout_s)

@@ -20,3 +20,9 @@ camera:
     translation_m: [0.002, -0.001, 0.0]
     rotation_rad: [0.0, 0.0, 0.0035]
 seeds: {start: 3000, count: 17}
+robot_scene:
+  # YuMi's pick bin (0.26 x 0.22 m) holds two 4 x 4 layers of smaller boxes: 24 boxes of
+  # 45 x 30 x 25 mm, with the same holes and gaps, is the most its bin and 70 mm gripper allow.
+  yumi:
+    objects: 24
+    box_size: [0.045, 0.03, 0.025]

@@ -55,6 +55,9 @@ def test_shipped_suites_load_for_every_robot(name: str) -> None:
         config = suite.config_for(robot)
         assert not config.bus.enabled
         assert config.drivers["camera"].params.noise.enabled  # type: ignore[attr-defined]
+    if name == "boxes40":  # YuMi's smaller bin takes fewer, smaller boxes (robot_scene)
+        scene = suite.config_for("yumi").drivers["world"].params.scene  # type: ignore[attr-defined]
+        assert scene.objects == 24 and suite.config_for("ur5").drivers["world"].params.scene.objects == 40  # type: ignore[attr-defined]
 
 
 @pytest.mark.parametrize(
