@@ -37,7 +37,9 @@ class PerceptionParams(StrictParams):
     segmentation: SegmentationParams = SegmentationParams()
     candidates: CandidateParams = CandidateParams()
     gripper: GripperGeometry = GripperGeometry()
-    scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = "heuristic"
+    scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = Field(
+        "cnn", description="cnn: seed 000's network (shipped weights); heuristic: the thesis's score"
+    )
     scorer_weights: str | None = Field(
         None, description="cnn scorers: weights file; default the shipped perception/data/grasp_cnn.pt"
     )

@@ -26,7 +26,8 @@ def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Pa
         f"declutter {declutter['successes']}/{declutter['trials']}, kinds {row['failure_kinds']}"
     )
     assert row["scenes"] == SCENES and row["faults"] == 0
-    # Measured (this commit): success 34/52 = 65.4 %, completion 1/6, declutter 34/48 = 70.8 %.
+    # Measured with the default (CNN) scorer: success 33/53 = 62.3 %, completion 1/6, declutter
+    # 33/48 = 68.8 % (with the thesis's heuristic: 34/52, 1/6, 34/48).
     assert success["value"] >= 0.60
     assert completion["successes"] >= 1
     assert declutter["value"] >= 0.65
