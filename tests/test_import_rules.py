@@ -46,9 +46,10 @@ def test_drivers_do_not_import_the_controller() -> None:
 
 
 def test_controller_reaches_the_simulator_only_from_its_sim_tools() -> None:
-    # cli.py dispatches the sim-only tools (world show, bench world); the scenario runner fills
-    # scenes, journals ground truth and applies suites to sim configs (scenario.py,
-    # scenario_suite.py). The controller modules go through drivers.base and the registry.
+    # sim_tools.py holds the sim-only commands (world show, detect, benchmarks, record, dataset);
+    # the scenario runner fills scenes, journals ground truth and applies suites to sim configs
+    # (scenario.py, scenario_suite.py). The controller modules go through drivers.base and the
+    # registry.
     assert offending("cell", ("pybullet", "pybullet_data")) == []
-    sim_side = ("cli.py", "scenario.py", "scenario_suite.py")
+    sim_side = ("sim_tools.py", "scenario.py", "scenario_suite.py")
     assert offending("cell", ("drivers.sim",), allowed_files=sim_side) == []
