@@ -185,7 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench_bus.add_argument("--json", action="store_true")
     bench_bus.set_defaults(func=cmd_bench_bus)
 
-    rep = sub.add_parser("report", help="recompute a session's metrics from its journal")
+    rep = sub.add_parser(
+        "report", help="recompute a session's metrics, or a scenario run's report, from the journals"
+    )
     rep.add_argument("session", type=Path)
     rep.add_argument("--json", action="store_true")
     rep.set_defaults(func=cmd_report)

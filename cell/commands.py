@@ -71,6 +71,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     from cell.progress import print_metrics
     from cell.session import report
 
+    if (Path(args.session) / "report.json").is_file():  # a scenario run: rescore all its scenes
+        return _report_scenario_run(Path(args.session), args.json)
+
     metrics = report(Path(args.session))
     if args.json:
         print(json.dumps(metrics.as_json()))
@@ -152,4 +155,23 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     else:
         width = None if sys.stdout.isatty() else 170  # a file or pipe: room for every column
         print_report(report, Console(file=sys.stdout, highlight=False, width=width))
+    return 0
+
+
+def _report_scenario_run(folder: Path, as_json: bool) -> int:
+    import sys
+
+    from rich.console import Console
+
+    from cell.scenario_report import plot_report, print_report
+    from cell.scenario_runner import rescore
+
+    report = rescore(folder)
+    plot_report(report, folder / "report.png")
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print_report(
+            report, Console(file=sys.stdout, highlight=False, width=None if sys.stdout.isatty() else 170)
+        )
     return 0

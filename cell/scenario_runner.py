@@ -119,16 +119,6 @@ def run_suite(
             results.append(result)
             if on_scene is not None:
                 on_scene(result, done, len(jobs))
-    by_robot: dict[str, Any] = {}
-    for robot in robots:
-        rows = sorted((r for r in results if r["robot"] == robot), key=lambda r: r["seed"])
-        by_robot[robot] = {
-            **summarise([_scene_from_json(r) for r in rows]),
-            "scenes_detail": [
-                {k: r[k] for k in ("seed", "objects", "placed", "dropped", "left", "cleared", "session")}
-                for r in rows
-            ],
-        }
     report = {
         "suite": suite.name,
         "suite_file": str(suite.path),
@@ -139,8 +129,39 @@ def run_suite(
         "workers": workers,
         "wall_s": round(time.perf_counter() - started, 1),
         "folder": str(out),
-        "robots": by_robot,
+        "robots": _by_robot(results, robots),
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
+    return report
+
+
+def _by_robot(results: list[dict[str, Any]], robots: Sequence[str]) -> dict[str, Any]:
+    by_robot: dict[str, Any] = {}
+    for robot in robots:
+        rows = sorted((r for r in results if r["robot"] == robot), key=lambda r: r["seed"])
+        by_robot[robot] = {
+            **summarise([_scene_from_json(r) for r in rows]),
+            "scenes_detail": [
+                {k: r[k] for k in ("seed", "objects", "placed", "dropped", "left", "cleared", "session")}
+                for r in rows
+            ],
+        }
+    return by_robot
+
+
+def rescore(folder: Path) -> dict[str, Any]:
+    """Recompute a scenario run's report from its scenes' journals alone (and rewrite it)."""
+    path = folder / "report.json"
+    if not path.is_file():
+        raise ConfigError(folder, "", "no report.json here (not a scenario run?)")
+    report = json.loads(path.read_text(encoding="utf-8"))
+    results = []
+    for robot, row in report["robots"].items():
+        for scene in row["scenes_detail"]:
+            journal = Path(scene["session"]) / JOURNAL
+            score = score_scene(read_journal(journal), scene["seed"])
+            results.append({"robot": robot, "session": scene["session"], **score.as_json()})
+    report["robots"] = _by_robot(results, list(report["robots"]))
+    path.write_text(json.dumps(report, indent=2), encoding="utf-8")
     return report

@@ -9,7 +9,8 @@ Definitions (the thesis's, section 4.2, measured with ground truth instead of an
   failures;
 - **completion-rate** = scenes whose pick bin is truly empty at the end / scenes;
 - **declutter rate** = objects out of the pick bin at the end / objects spawned;
-- **picks per hour** = successful attempts / scene time on the sim clock (compute charged).
+- **picks per hour** = successful attempts / scene time on the sim clock (compute charged), with a
+  95 % percentile-bootstrap interval over scenes (rates get Wilson intervals).
 
 A failed attempt's kind is the truth where the truth knows more (``collision``,
 ``multiple_objects``, ``dropped``, ``not_placed``, ``false_success`` when the controller's
@@ -135,6 +136,23 @@ def score_scene(records: list[dict[str, Any]], seed: int) -> SceneScore:
     )
 
 
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def picks_per_hour_interval(scenes: list[SceneScore], seed: int = 0) -> tuple[float, float] | None:
+    """95 % percentile-bootstrap interval of picks per hour, resampling whole scenes (seeded)."""
+    if len(scenes) < 2:
+        return None
+    picks = np.array([sum(a.success for a in s.attempts) for s in scenes], dtype=float)
+    time_s = np.array([s.duration_s for s in scenes], dtype=float)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(scenes), size=(BOOTSTRAP_RESAMPLES, len(scenes)))
+    totals = time_s[idx].sum(axis=1)
+    rates = 3600.0 * picks[idx].sum(axis=1) / np.where(totals > 0, totals, np.nan)
+    lo, hi = np.nanpercentile(rates, [2.5, 97.5])
+    return (float(lo), float(hi))
+
+
 def _rate(successes: int, trials: int) -> dict[str, Any]:
     interval = wilson_interval(successes, trials)
     return {
@@ -163,6 +181,7 @@ def summarise(scenes: list[SceneScore]) -> dict[str, Any]:
             sum(a.controller_success == a.success for a in attempts), len(attempts)
         ),
         "picks_per_hour": 3600.0 * successes / clock if clock > 0 else None,
+        "picks_per_hour_ci95": picks_per_hour_interval(scenes),
         "perception_ms_p50": float(np.median(perception)) if perception else None,
         "perception_ms_p95": float(np.percentile(perception, 95)) if perception else None,
         "objects": sum(s.objects for s in scenes),

@@ -55,3 +55,6 @@ def test_truth_decides_success_and_names_what_the_sensors_missed() -> None:
     assert summary["completion_rate"]["value"] == 0.0
     assert summary["declutter_rate"]["value"] == pytest.approx(5 / 6)
     assert summary["picks_per_hour"] == pytest.approx(100.0)  # 1 success in 36 s
+    assert summary["picks_per_hour_ci95"] is None  # one scene: no interval
+    lo, hi = summarise([scene, scene])["picks_per_hour_ci95"]
+    assert lo == pytest.approx(100.0) and hi == pytest.approx(100.0)  # identical scenes: no spread

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cell.scenario_runner import run_suite
+from cell.scenario_runner import rescore, run_suite
 from cell.scenario_suite import load_suite
 from tests.conftest import REPO
 
@@ -31,4 +31,6 @@ def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Pa
     assert success["value"] >= 0.60
     assert completion["successes"] >= 1
     assert declutter["value"] >= 0.65
-    assert (tmp_path / report["folder"].split("/")[-1] / "report.json").is_file()
+    # The report is recomputed from the scenes' journals alone, identically (`cell report RUN`).
+    again = rescore(Path(report["folder"]))["robots"]["ur5"]
+    assert again["success_rate"] == success and again["completion_rate"] == completion
