@@ -92,3 +92,12 @@ def test_the_shipped_weights_score_a_frame_in_one_batch() -> None:
     assert scores.shape == (6,) and ((scores >= 0) & (scores <= 1)).all()
     blended = make_scorer(PerceptionParams(scorer="cnn+heuristic")).score(f, rects, regions)  # type: ignore[arg-type]
     assert not np.allclose(blended, scores)
+
+
+def test_the_optimised_inference_graph_scores_as_the_trained_network() -> None:
+    model = load_model()
+    for n in (1, 17, 40):
+        x = np.random.default_rng(n).normal(size=(n, CHANNELS, PATCH, PATCH)).astype(np.float32)
+        with torch.inference_mode():
+            eager = torch.softmax(model.net(torch.from_numpy(x)), 1)[:, 1].double().numpy()
+        np.testing.assert_allclose(model.success_probability(x), eager, atol=1e-5)
