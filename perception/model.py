@@ -141,3 +141,15 @@ def _inference_graph(net: GraspCNN) -> Any:
             return torch.jit.optimize_for_inference(torch.jit.trace(net, example))
     except Exception:  # a torch build without the JIT pieces: eager is correct, only slower
         return None
+
+
+_LOADED: dict[tuple[str, float], TrainedModel] = {}
+
+
+def load_model_cached(path: Path = DEFAULT_WEIGHTS) -> TrainedModel:
+    """:func:`load_model`, once per file version in a process (detectors share the read-only
+    network; a retrained file, with a new modification time, is loaded afresh)."""
+    key = (str(path.resolve()), path.stat().st_mtime if path.is_file() else -1.0)
+    if key not in _LOADED:
+        _LOADED[key] = load_model(path)
+    return _LOADED[key]

@@ -60,10 +60,10 @@ def make_scorer(params: PerceptionParams) -> GraspScorer:
     if params.scorer == "random":
         return RandomScorer(params.seed)
     if params.scorer in ("cnn", "cnn+heuristic"):
-        from perception.model import DEFAULT_WEIGHTS, load_model  # torch only when asked for
+        from perception.model import DEFAULT_WEIGHTS, load_model_cached  # torch only when asked for
 
         path = Path(params.scorer_weights) if params.scorer_weights else DEFAULT_WEIGHTS
-        return CnnScorer(load_model(path), blend=params.scorer == "cnn+heuristic")
+        return CnnScorer(load_model_cached(path), blend=params.scorer == "cnn+heuristic")
     return HeuristicScorer()
 
 
