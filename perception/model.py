@@ -138,7 +138,10 @@ def _inference_graph(net: GraspCNN) -> Any:
         with warnings.catch_warnings(), torch.inference_mode():
             warnings.simplefilter("ignore", DeprecationWarning)
             example = torch.zeros((8, CHANNELS, PATCH, PATCH))
-            return torch.jit.optimize_for_inference(torch.jit.trace(net, example))
+            graph = torch.jit.optimize_for_inference(torch.jit.trace(net, example))
+            for _ in range(3):  # TorchScript profiles its first runs: pay for them here, not per pick
+                graph(example)
+            return graph
     except Exception:  # a torch build without the JIT pieces: eager is correct, only slower
         return None
 
