@@ -160,3 +160,11 @@ class SerialWorker:
 
     def close(self) -> None:
         self._pool.shutdown(wait=True)
+
+    async def finish(self, last: Callable[[], object] | None = None) -> None:
+        """Run ``last`` (the device's own stop or close), if any, on the worker; then close it."""
+        try:
+            if last is not None:
+                await self.call(last)
+        finally:
+            self.close()

@@ -87,9 +87,7 @@ class AzureKinectCamera(Camera):
 
     async def _disconnect(self) -> None:
         if self._worker is not None:
-            if self._k4a is not None:
-                await self._worker.call(self._k4a.stop)
-            self._worker.close()
+            await self._worker.finish(self._k4a.stop if self._k4a is not None else None)
         self._k4a = self._worker = None
 
     async def describe(self) -> dict[str, str]:

@@ -107,9 +107,7 @@ class RealSenseCamera(Camera):
 
     async def _disconnect(self) -> None:
         if self._worker is not None:
-            if self._pipeline is not None:
-                await self._worker.call(self._pipeline.stop)
-            self._worker.close()
+            await self._worker.finish(self._pipeline.stop if self._pipeline is not None else None)
         self._pipeline = self._worker = None
 
     async def describe(self) -> dict[str, str]:
