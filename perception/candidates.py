@@ -9,7 +9,7 @@ region of the frame, go through trimming, the other-object check and the antipod
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import cv2
 import numpy as np
@@ -35,6 +35,9 @@ class CandidateParams(StrictParams):
     skeleton_radius_px: float = Field(6.0, gt=0.0, description="r of the local skeleton orientation [px]")
     com_step_deg: float = Field(15.0, gt=0.0, le=90.0, description="theta_rot_step [deg]")
     friction_cone_deg: float = Field(15.0, ge=0.0, le=45.0, description="arctan(mu), mu = 0.3 -> 15 deg")
+    antipodal_sigma_px: float = Field(
+        2.5, gt=0.0, le=10.0, description="outline smoothing for contact normals (r_antipodal) [px]"
+    )
     rectangle_shortcut: bool = Field(
         True, description="seed 000: a rectangular region gets only its MIP grasp (faster, fewer options)"
     )
@@ -115,32 +118,61 @@ LINE_GENERATORS: dict[str, Callable[[Region, CandidateParams], Lines]] = {
 }
 
 
+class Candidates(NamedTuple):
+    """A frame's candidates, and the regions whose rectangular special case stood in for lines."""
+
+    rects: list[GraspRect]
+    shortcut: list[Region]  # regions that got only their MIP rectangle grasp
+
+
 def frame_candidates(
     regions: list[Region],
     labels: npt.NDArray[np.int32],
     gripper: GripperGeometry,
     fx: float,
     params: CandidateParams,
-) -> list[GraspRect]:
+) -> Candidates:
     """Every configured generator's candidates for every region of a frame.
 
-    Gripper sizes are converted to pixels at each region's top depth (``fx`` [px]).
+    Gripper sizes are converted to pixels at each region's top depth (``fx`` [px]). With
+    ``rectangle_shortcut`` a rectangular region gets its MIP grasp alone (seed 000); when that
+    grasp fails validation the pipeline asks :func:`line_candidates` for that region's lines.
     """
     out: list[GraspRect] = []
-    parts: list[tuple[Lines, Region, int]] = []
+    shortcut: list[Region] = []
+    with_lines: list[Region] = []
     for region in regions:
-        px = fx / region.top_depth
         if "mip" in params.generators:
-            mip, rectangular = mip_grasps(region, gripper.finger_width_m * px)
+            mip, rectangular = mip_grasps(region, gripper.finger_width_m * fx / region.top_depth)
             out.extend(mip)
             if params.rectangle_shortcut and rectangular:
-                continue  # seed 000: the rectangular special case's grasp is used directly
+                shortcut.append(region)  # seed 000: the special case's grasp is used directly
+                continue
+        with_lines.append(region)
+    out.extend(line_candidates(with_lines, labels, gripper, fx, params, regions))
+    return Candidates(out, shortcut)
+
+
+def line_candidates(
+    regions: list[Region],
+    labels: npt.NDArray[np.int32],
+    gripper: GripperGeometry,
+    fx: float,
+    params: CandidateParams,
+    frame_regions: list[Region],
+) -> list[GraspRect]:
+    """The configured line generators' checked grasps for ``regions``.
+
+    ``labels`` and ``frame_regions`` are the whole frame's: every neighbour's top counts.
+    """
+    parts: list[tuple[Lines, Region, int]] = []
+    for region in regions:
         for source, name in enumerate(LINE_SOURCES):
             if name in params.generators:
                 parts.append((LINE_GENERATORS[name](region, params), region, source))
     parts = [p for p in parts if len(p[0][0])]
     if not parts:
-        return out
+        return []
     counts = [len(lines[0]) for lines, _, _ in parts]
     px_per_line = np.repeat([fx / r.top_depth for _, r, _ in parts], counts)
     batch = LineBatch(
@@ -161,18 +193,15 @@ def frame_candidates(
         max(r.bbox[0] + r.bbox[2] for r in regions),
         max(r.bbox[1] + r.bbox[3] for r in regions),
     )
-    normals = normal_field(labels, window)
-    top_depth = np.full(max(r.label for r in regions) + 1, np.inf)
-    top_depth[[r.label for r in regions]] = [r.top_depth for r in regions]
-    out.extend(
-        grasps_from_lines(
-            batch,
-            labels,
-            normals,
-            np.deg2rad(params.friction_cone_deg),
-            LINE_SOURCES,
-            top_depth,
-            gripper.clearance_m,
-        )
+    normals = normal_field(labels, window, params.antipodal_sigma_px)
+    top_depth = np.full(max(r.label for r in frame_regions) + 1, np.inf)  # by label; 0 stays +inf
+    top_depth[[r.label for r in frame_regions]] = [r.top_depth for r in frame_regions]
+    return grasps_from_lines(
+        batch,
+        labels,
+        normals,
+        np.deg2rad(params.friction_cone_deg),
+        LINE_SOURCES,
+        top_depth,
+        gripper.clearance_m,
     )
-    return out

@@ -12,7 +12,7 @@ label image:
 4. antipodal check: at the outer two contacts (where the line enters and leaves the object) the
    closing direction must lie inside the friction cone of the surface normal.
 
-Normals come from the gradient of the smoothed foreground mask; on a boundary shared with a
+Normals come from the gradient of the smoothed foreground mask (``antipodal_sigma_px``); on a boundary shared with a
 touching object that gradient vanishes, so such contacts fail the test (the neighbour is in the
 way there anyway).
 """
@@ -29,7 +29,7 @@ import numpy.typing as npt
 from perception.types import GraspRect
 
 FloatArray = npt.NDArray[np.float64]
-NORMAL_PAD = 6  # [px] around the regions' bounding box, so normals exist at every contact
+NORMAL_PAD = 6  # [px] around the regions' bounding box (plus the blur's radius): normals at every contact
 
 
 @dataclass(frozen=True)
@@ -82,13 +82,23 @@ class NormalField:
         return np.stack([-gx / norm, -gy / norm], axis=1)  # the gradient points into the object
 
 
-def normal_field(labels: npt.NDArray[np.int32], window: tuple[int, int, int, int]) -> NormalField:
-    """Normals of ``labels > 0`` inside ``window`` = (x0, y0, x1, y1), padded and clipped."""
+def normal_field(
+    labels: npt.NDArray[np.int32], window: tuple[int, int, int, int], sigma_px: float = 2.5
+) -> NormalField:
+    """Normals of ``labels > 0`` inside ``window`` = (x0, y0, x1, y1), padded and clipped.
+
+    The outline is blurred with a Gaussian of ``sigma_px`` first: like the thesis's normal from
+    the contour points within r_antipodal, this averages the outline's pixel steps and
+    depth-noise ragged edges over a few pixels instead of taking them one by one.
+    """
     h, w = labels.shape
-    x0, y0 = max(window[0] - NORMAL_PAD, 0), max(window[1] - NORMAL_PAD, 0)
-    x1, y1 = min(window[2] + NORMAL_PAD, w), min(window[3] + NORMAL_PAD, h)
+    half = max(1, int(np.ceil(2 * sigma_px)))
+    pad = half + NORMAL_PAD
+    x0, y0 = max(window[0] - pad, 0), max(window[1] - pad, 0)
+    x1, y1 = min(window[2] + pad, w), min(window[3] + pad, h)
     m = (labels[y0:y1, x0:x1] > 0).astype(np.float32)
-    return NormalField(np.asarray(cv2.GaussianBlur(m, (5, 5), 1.2), dtype=np.float32), (x0, y0))
+    smooth = cv2.GaussianBlur(m, (2 * half + 1, 2 * half + 1), sigma_px)
+    return NormalField(np.asarray(smooth, dtype=np.float32), (x0, y0))
 
 
 def sample_pixels(

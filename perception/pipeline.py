@@ -20,7 +20,7 @@ from pydantic import Field
 from drivers.base import RGBDFrame
 from drivers.params import StrictParams
 from perception.background import BackgroundModel, BackgroundParams
-from perception.candidates import CandidateParams, frame_candidates
+from perception.candidates import CandidateParams, frame_candidates, line_candidates
 from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
@@ -124,11 +124,18 @@ class GraspDetector:
             return Detection([], [], [], "no object regions", timings)
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
-        rects = frame_candidates(regions, labels, self.params.gripper, fx, self.params.candidates)
+        gripper, candidates = self.params.gripper, self.params.candidates
+        rects, shortcut = frame_candidates(regions, labels, gripper, fx, candidates)
         lap("candidates")
-        valid, rejected = validate(
-            rects, by_label, depth, height, fx, self.params.gripper, self.params.min_valid_fraction
-        )
+        valid, rejected = validate(rects, by_label, depth, height, fx, gripper, self.params.min_valid_fraction)
+        # A rectangle whose one MIP grasp failed (a wall or a neighbour under a finger) gets the
+        # line generators' grasps after all, e.g. closing along a wall instead of across it.
+        held = {v.rect.region for v in valid}
+        retry = [r for r in shortcut if r.label not in held]
+        if retry:
+            more = line_candidates(retry, labels, gripper, fx, candidates, regions)
+            ok, no = validate(more, by_label, depth, height, fx, gripper, self.params.min_valid_fraction)
+            valid, rejected = valid + ok, rejected + no
         lap("validation")
         if not valid:
             reason = "no candidate grasps" if not rects else "no candidate passed validation"

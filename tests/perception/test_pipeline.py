@@ -39,7 +39,7 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
 def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
     regions, labels, _ = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
     (region,) = regions
-    grasps = frame_candidates(
+    grasps, _ = frame_candidates(
         [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
     )
     margin_px = GripperGeometry().contact_margin_m * K.fx / region.top_depth
@@ -80,6 +80,22 @@ def test_neighbour_under_a_finger_is_a_collision_and_missing_depth_is_nan_depth(
     assert not ok and rejected[0].reason is Reject.NAN_DEPTH
     ok, _ = validate([across], by_label, depth, height, K.fx, GripperGeometry())
     assert len(ok) == 1
+
+
+def test_rectangle_against_a_wall_falls_back_to_grasps_along_the_wall() -> None:
+    """The rectangle's one MIP grasp (across its short edge) would put a finger on the wall;
+    the line generators then close along the wall instead."""
+    wall = np.zeros((480, 640), bool)
+    wall[190:222, 200:440] = True  # a 0.10 m wall 3 px above the box's long side (in the background)
+    empty = with_shape(floor(), wall, 0.10)
+    depth = with_shape(empty, rect_mask((320, 240), (50, 30), 0.0), 0.03)
+    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(empty)]))
+    result = detector.detect(frame(depth))
+    assert any(r.rect.source == "mip" and r.reason is Reject.COLLISION for r in result.rejected)
+    assert result.grasps
+    for grasp in result.grasps:
+        assert grasp.rect.source != "mip"
+        assert abs(np.sin(grasp.rect.angle)) < 0.3  # closing along u, parallel to the wall
 
 
 def test_world_pose_of_a_centred_box() -> None:
