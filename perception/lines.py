@@ -12,9 +12,9 @@ label image:
 4. antipodal check: at the outer two contacts (where the line enters and leaves the object) the
    closing direction must lie inside the friction cone of the surface normal.
 
-Normals come from the gradient of the smoothed foreground mask (``antipodal_sigma_px``); on a boundary shared with a
-touching object that gradient vanishes, so such contacts fail the test (the neighbour is in the
-way there anyway).
+Normals come from the gradient of the smoothed foreground mask (``antipodal_sigma_px``); on a
+boundary shared with a touching object that gradient vanishes, so such contacts fail the test
+(the neighbour is in the way there anyway).
 """
 
 from __future__ import annotations

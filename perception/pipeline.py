@@ -127,14 +127,15 @@ class GraspDetector:
         gripper, candidates = self.params.gripper, self.params.candidates
         rects, shortcut = frame_candidates(regions, labels, gripper, fx, candidates)
         lap("candidates")
-        valid, rejected = validate(rects, by_label, depth, height, fx, gripper, self.params.min_valid_fraction)
+        min_valid = self.params.min_valid_fraction
+        valid, rejected = validate(rects, by_label, depth, height, fx, gripper, min_valid)
         # A rectangle whose one MIP grasp failed (a wall or a neighbour under a finger) gets the
         # line generators' grasps after all, e.g. closing along a wall instead of across it.
         held = {v.rect.region for v in valid}
         retry = [r for r in shortcut if r.label not in held]
         if retry:
             more = line_candidates(retry, labels, gripper, fx, candidates, regions)
-            ok, no = validate(more, by_label, depth, height, fx, gripper, self.params.min_valid_fraction)
+            ok, no = validate(more, by_label, depth, height, fx, gripper, min_valid)
             valid, rejected = valid + ok, rejected + no
         lap("validation")
         if not valid:
