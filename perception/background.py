@@ -32,7 +32,15 @@ class BackgroundParams(StrictParams):
     method: Literal["depth", "rgb_gmm"] = "depth"
     threshold_m: float = Field(0.008, gt=0.0, description="depth closer than background by this [m]")
     min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="of frames valid per pixel")
-    open_kernel_px: int = Field(3, ge=1, le=31, description="morphological opening (odd) [px]")
+    open_kernel_px: int | None = Field(
+        None,
+        ge=1,
+        le=31,
+        description="morphological opening [px]; default 1 (off) for depth, 3 for rgb_gmm",
+    )
+    min_neighbours: int = Field(
+        2, ge=0, le=8, description="foreground pixels with fewer foreground 8-neighbours are speckle"
+    )
     min_region_px: int = Field(40, ge=1, description="smaller blobs are noise [px]")
     gmm_history: int = Field(50, ge=2)
     gmm_var_threshold: float = Field(25.0, gt=0.0)
@@ -64,7 +72,18 @@ def _median_depth(frames: Sequence[RGBDFrame], min_valid_fraction: float) -> npt
 
 
 def _clean(mask: Mask, params: BackgroundParams) -> Mask:
-    k = params.open_kernel_px
+    """Speckle removal that keeps thin structures, then an optional opening.
+
+    A pixel stays foreground when at least ``min_neighbours`` of its 8 neighbours are: isolated
+    pixels and pairs (depth noise on steep bin walls) go, a one-pixel line (an upright mug's
+    rim seen from above) stays. An opening would erase that rim too, so it is off for depth by
+    default and on (3 px) for the noisier colour masks.
+    """
+    if params.min_neighbours > 0:
+        u8 = mask.view(np.uint8)
+        count = cv2.boxFilter(u8, cv2.CV_8U, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        mask = mask & (count > params.min_neighbours)  # the 3x3 sum counts the pixel itself
+    k = params.open_kernel_px or (3 if params.method == "rgb_gmm" else 1)
     if k > 1:
         kernel = np.ones((k, k), np.uint8)
         mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, kernel).astype(bool)

@@ -39,6 +39,7 @@ def find_regions(
     min_area: int,
     cut: npt.NDArray[np.bool_] | None = None,
     regrow_px: int = 0,
+    fill_holes: bool = True,
 ) -> tuple[list[Region], npt.NDArray[np.int32]]:
     """Label ``mask`` (H, W) into regions; returns them and the (H, W) label image (0 = none).
 
@@ -50,6 +51,9 @@ def find_regions(
         cut: Foreground pixels on edges between objects (:func:`perception.segmentation.edge_cut`);
             the mask is labelled without them, then they are grown back ``regrow_px`` into
             the labels around them.
+        fill_holes: Pixels a region encloses belong to it (an upright mug's rim encloses its
+            interior and its steep walls, which give no depth). Heights come from the region's
+            own foreground pixels only.
     """
     labels: npt.NDArray[np.int32] = np.zeros(mask.shape, dtype=np.int32)
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -87,6 +91,12 @@ def find_regions(
             continue
         crop_u8 = crop.astype(np.uint8)
         contours, _ = cv2.findContours(crop_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        if fill_holes:
+            filled = np.zeros_like(crop_u8)
+            cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+            unclaimed = window[gy + by : gy + by + h, gx + bx : gx + bx + w] == 0  # no other region's
+            crop = crop | (filled.view(bool) & unclaimed)
+            crop_u8 = crop.view(np.uint8)
         contour = max(contours, key=len).reshape(-1, 2) + np.array([x, y])
         hull = cv2.convexHull(contour.astype(np.int32)).reshape(-1, 2)
         labels[y : y + h, x : x + w][crop] = label
