@@ -41,6 +41,11 @@ class BackgroundParams(StrictParams):
     min_neighbours: int = Field(
         2, ge=0, le=8, description="foreground pixels with fewer foreground 8-neighbours are speckle"
     )
+    noise_factor: float = Field(
+        1.0,
+        ge=0.0,
+        description="the threshold grows to this times the empty-bin frames' local depth range",
+    )
     min_region_px: int = Field(40, ge=1, description="smaller blobs are noise [px]")
     gmm_history: int = Field(50, ge=2)
     gmm_var_threshold: float = Field(25.0, gt=0.0)
@@ -56,7 +61,18 @@ class BackgroundModel(Protocol):
     def refresh(self, frames: Sequence[RGBDFrame]) -> None: ...
 
 
-def _median_depth(frames: Sequence[RGBDFrame], min_valid_fraction: float) -> npt.NDArray[np.float32]:
+NOISE_WINDOW = np.ones((5, 5), np.uint8)  # a pixel's noise is the largest range within 2 px
+
+
+def _median_depth(
+    frames: Sequence[RGBDFrame], min_valid_fraction: float
+) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]:
+    """Per-pixel median depth [m] (NaN where too few frames had a reading) and depth noise [m].
+
+    The noise is the frames' range (max - min) per pixel, spread to its 5x5 neighbourhood's
+    largest: with three frames a single pixel's range is a rough estimate, its neighbours'
+    agree on where the depth is noisy (bin walls seen at a grazing angle). Zero from one frame.
+    """
     if not frames:
         raise BackgroundError("a background needs at least one frame of the empty bin")
     shapes = {f.depth.shape for f in frames}
@@ -67,8 +83,10 @@ def _median_depth(frames: Sequence[RGBDFrame], min_valid_fraction: float) -> npt
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN pixels stay NaN
         median = np.nanmedian(stack, axis=0).astype(np.float32)
+        spread = np.nanmax(stack, axis=0) - np.nanmin(stack, axis=0)
     median[valid_fraction < min_valid_fraction] = np.nan
-    return median
+    noise = cv2.dilate(np.nan_to_num(spread, nan=0.0).astype(np.float32), NOISE_WINDOW)
+    return median, np.asarray(noise, dtype=np.float32)
 
 
 def _clean(mask: Mask, params: BackgroundParams) -> Mask:
@@ -95,11 +113,13 @@ class DepthBackground:
 
     def __init__(self, frames: Sequence[RGBDFrame], params: BackgroundParams | None = None) -> None:
         self.params = params or BackgroundParams()
-        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+        self.refresh(frames)
 
     def refresh(self, frames: Sequence[RGBDFrame]) -> None:
         """Rebuild from new frames of the bin known to be empty (drift, moved bin)."""
-        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+        self.depth, noise = _median_depth(frames, self.params.min_valid_fraction)
+        # Per-pixel foreground threshold [m]: the configured one, raised where the bin is noisy.
+        self.threshold = np.maximum(np.float32(self.params.threshold_m), self.params.noise_factor * noise)
 
     def height(self, frame: RGBDFrame) -> npt.NDArray[np.float32]:
         """(H, W) height above the background [m]; NaN where either is unknown."""
@@ -108,7 +128,7 @@ class DepthBackground:
 
     def foreground(self, frame: RGBDFrame) -> Mask:
         with np.errstate(invalid="ignore"):
-            mask = self.height(frame) > self.params.threshold_m  # NaN compares False
+            mask = self.height(frame) > self.threshold  # NaN compares False
         return _clean(mask, self.params)
 
     def _check(self, frame: RGBDFrame) -> None:
@@ -127,7 +147,7 @@ class RgbGmmBackground:
         self.refresh(frames)
 
     def refresh(self, frames: Sequence[RGBDFrame]) -> None:
-        self.depth = _median_depth(frames, self.params.min_valid_fraction)
+        self.depth, _ = _median_depth(frames, self.params.min_valid_fraction)
         self._gmm = cv2.createBackgroundSubtractorMOG2(
             history=self.params.gmm_history, varThreshold=self.params.gmm_var_threshold, detectShadows=True
         )

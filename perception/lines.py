@@ -108,9 +108,16 @@ def sample_pixels(
 
     Returns the values (same dtype as ``image``) and where the points fall inside the image.
     """
+    return sample_uv(image, pts[..., 0], pts[..., 1], outside)
+
+
+def sample_uv(
+    image: npt.NDArray[Any], u_px: FloatArray, v_px: FloatArray, outside: float
+) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
+    """:func:`sample_pixels` with the coordinates as two arrays of one shape [px]."""
     h, w = image.shape
-    u = np.rint(pts[..., 0]).astype(np.intp)
-    v = np.rint(pts[..., 1]).astype(np.intp)
+    u = np.rint(u_px).astype(np.intp)
+    v = np.rint(v_px).astype(np.intp)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     # Clamp, read everything in one gather, then overwrite what fell outside.
     values = image[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
@@ -167,8 +174,13 @@ def grasps_from_lines(
         return []
     reach = int(lines.half_opening.max())
     t = np.arange(-reach, reach + 1, dtype=np.float64)
-    pts = lines.centres[:, None, :] + t[None, :, None] * lines.dirs[:, None, :]  # (N, L, 2)
-    values, _ = sample_pixels(labels, pts, 0)
+    # Every line sampled pixel by pixel along its closing direction: (N, L) label values.
+    values, _ = sample_uv(
+        labels,
+        lines.centres[:, :1] + t * lines.dirs[:, :1],
+        lines.centres[:, 1:] + t * lines.dirs[:, 1:],
+        0,
+    )
     within = np.abs(t)[None, :] <= lines.half_opening[:, None]
     own = (values == lines.labels[:, None]) & within
     rows = np.arange(n)
@@ -177,11 +189,11 @@ def grasps_from_lines(
     if not keep.any():
         return []
     idx = np.nonzero(keep)[0]
-    own, pts, dirs = own[idx], pts[idx], lines.dirs[idx]
+    own, centres, dirs = own[idx], lines.centres[idx], lines.dirs[idx]
     first = own.argmax(axis=1)
     last = own.shape[1] - 1 - own[:, ::-1].argmax(axis=1)
-    k = np.arange(len(idx))
-    entry, exit_ = pts[k, first], pts[k, last]
+    entry = centres + (first - reach)[:, None] * dirs
+    exit_ = centres + (last - reach)[:, None] * dirs
     inner = (last - first) / 2.0 + 0.5 + lines.margin[idx]  # half the trimmed opening
     mid = (entry + exit_) / 2.0
     samples = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
@@ -190,19 +202,22 @@ def grasps_from_lines(
     in_the_way = top_depth[hit] < top_depth[own_label] + clearance_m  # label 0 is +inf: free
     clear = ~((hit != own_label) & in_the_way).reshape(len(idx), -1).any(axis=1)
     cos_cone = np.cos(cone_rad)
-    antipodal = ((normals.at(entry) * -dirs).sum(axis=1) >= cos_cone) & (
-        (normals.at(exit_) * dirs).sum(axis=1) >= cos_cone
-    )
+    m = len(idx)
+    normal = normals.at(np.concatenate([entry, exit_]))  # entry contacts, then exit contacts
+    antipodal = ((normal[:m] * -dirs).sum(axis=1) >= cos_cone) & ((normal[m:] * dirs).sum(axis=1) >= cos_cone)
     ok = np.nonzero(clear & antipodal)[0]
-    angles = np.arctan2(dirs[:, 1], dirs[:, 0]) % np.pi
+    chosen = idx[ok]
+    angles = (np.arctan2(dirs[ok, 1], dirs[ok, 0]) % np.pi).tolist()
     return [
-        GraspRect(
-            (float(mid[i, 0]), float(mid[i, 1])),
-            float(angles[i]),
-            float(2 * inner[i]),
-            float(lines.finger_width[idx[i]]),
-            source_names[int(lines.sources[idx[i]])],
-            int(lines.labels[idx[i]]),
+        GraspRect((cu, cv), angle, 2 * half, width, source_names[source], label)
+        for cu, cv, angle, half, width, source, label in zip(
+            mid[ok, 0].tolist(),
+            mid[ok, 1].tolist(),
+            angles,
+            inner[ok].tolist(),
+            lines.finger_width[chosen].tolist(),
+            lines.sources[chosen].tolist(),
+            lines.labels[chosen].tolist(),
+            strict=True,
         )
-        for i in ok
     ]

@@ -90,8 +90,10 @@ def find_regions(
         if finite_h.size == 0 or finite_d.size == 0:
             continue
         crop_u8 = crop.astype(np.uint8)
-        contours, _ = cv2.findContours(crop_u8, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-        if fill_holes:
+        # Two levels: outer contours and the holes inside them (hierarchy[..., 3] >= 0: a parent).
+        found, hierarchy = cv2.findContours(crop_u8, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+        contours = [c for c, link in zip(found, hierarchy[0], strict=True) if link[3] < 0]
+        if fill_holes and len(contours) < len(found):
             filled = np.zeros_like(crop_u8)
             cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
             unclaimed = window[gy + by : gy + by + h, gx + bx : gx + bx + w] == 0  # no other region's

@@ -14,6 +14,8 @@ the regrowth gives that rim back. A textured object can be over-cut by colour: r
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -36,24 +38,28 @@ class SegmentationParams(StrictParams):
     regrow_px: int = Field(4, ge=0, le=20, description="how far cut pixels are grown back [px]")
 
 
-def _range_3x3(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+def _range_3x3(image: npt.NDArray[Any]) -> npt.NDArray[Any]:
     """max - min over each pixel's 3x3 neighbourhood (per channel for colour)."""
-    return cv2.dilate(image, KERNEL_3X3) - cv2.erode(image, KERNEL_3X3)
+    return np.asarray(cv2.subtract(cv2.dilate(image, KERNEL_3X3), cv2.erode(image, KERNEL_3X3)))
 
 
-def chromaticity(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.float32]:
-    """(r, g, b) / (r + g + b + 30): colour without brightness, so shading on one surface barely
-    moves it; the constant damps dark pixels, whose ratios are noise. OpenCV calls throughout:
-    NumPy reductions over the channel axis cost several times more here."""
+CHROMA_SCALE = 255.0  # chromaticity is kept as uint8 in 1/255 steps (the edge threshold is ~30 of them)
+
+
+def chromaticity(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """255 (r, g, b) / (r + g + b + 30): colour without brightness, so shading on one surface
+    barely moves it; the constant damps dark pixels, whose ratios are noise. OpenCV calls
+    throughout (NumPy's broadcasting over the channel axis costs several times more), and uint8
+    out, so the 3x3 range filters that follow run on bytes."""
     f = rgb.astype(np.float32)
     total = cv2.transform(f, np.ones((1, 3), np.float32)) + np.float32(30.0)
-    chroma: npt.NDArray[np.float32] = f * (np.float32(1.0) / total)[:, :, None]
-    return chroma
+    chroma = cv2.divide(f, cv2.merge([total, total, total]), scale=CHROMA_SCALE, dtype=cv2.CV_8U)
+    return np.asarray(chroma, dtype=np.uint8)
 
 
-def _max_channel(image: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+def _max_channel(image: npt.NDArray[Any]) -> npt.NDArray[Any]:
     """Per-pixel maximum over the three channels."""
-    return np.asarray(cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2]), dtype=np.float32)
+    return np.asarray(cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2]))
 
 
 def edge_cut(
@@ -81,7 +87,7 @@ def edge_cut(
         step = cv2.dilate(far, KERNEL_3X3) - cv2.erode(near, KERNEL_3X3)
         edges |= (step > params.depth_step_m) & (step < 1e2)  # invalid neighbours are not steps
     if params.chroma_step > 0:
-        edges |= _max_channel(_range_3x3(chromaticity(rgb[win]))) > params.chroma_step
+        edges |= _max_channel(_range_3x3(chromaticity(rgb[win]))) > params.chroma_step * CHROMA_SCALE
     # The outline against the floor is cut too (an interior-only cut leaves one-pixel bridges
     # where a boundary between objects meets the outline); regrowth gives it back.
     cut = np.zeros_like(mask)

@@ -74,19 +74,26 @@ def validate(
         MIN_APPROACH_M,
         None,
     )
+    # Reductions for all candidates at once; the loop below only reads plain Python values.
+    in_image: list[bool] = np.asarray(inside.all(axis=(1, 2))).tolist()
+    least_valid = valid_fraction.min(axis=1).tolist()
+    opening = opening_m.tolist()
+    clear = clearance.tolist()
+    depth_in = approach.tolist()
+    narrowest = gripper.min_opening_m + MIN_SQUEEZE_M + 2 * gripper.contact_margin_m
     ok: list[Validated] = []
     rejected: list[Rejected] = []
     for i, rect in enumerate(rects):
-        if not inside[i].all():
+        if not in_image[i]:
             rejected.append(Rejected(rect, Reject.OUT_OF_IMAGE))
-        elif valid_fraction[i].min() < min_valid_fraction:
-            rejected.append(Rejected(rect, Reject.NAN_DEPTH, f"valid {100 * valid_fraction[i].min():.0f}%"))
-        elif opening_m[i] > gripper.max_opening_m:
-            rejected.append(Rejected(rect, Reject.TOO_WIDE, f"{1000 * opening_m[i]:.0f} mm"))
-        elif opening_m[i] - 2 * gripper.contact_margin_m < gripper.min_opening_m + MIN_SQUEEZE_M:
-            rejected.append(Rejected(rect, Reject.TOO_NARROW, f"{1000 * opening_m[i]:.0f} mm"))
-        elif clearance[i] < gripper.clearance_m:
-            rejected.append(Rejected(rect, Reject.COLLISION, f"clearance {1000 * clearance[i]:.0f} mm"))
+        elif least_valid[i] < min_valid_fraction:
+            rejected.append(Rejected(rect, Reject.NAN_DEPTH, f"valid {100 * least_valid[i]:.0f}%"))
+        elif opening[i] > gripper.max_opening_m:
+            rejected.append(Rejected(rect, Reject.TOO_WIDE, f"{1000 * opening[i]:.0f} mm"))
+        elif opening[i] < narrowest:
+            rejected.append(Rejected(rect, Reject.TOO_NARROW, f"{1000 * opening[i]:.0f} mm"))
+        elif clear[i] < gripper.clearance_m:
+            rejected.append(Rejected(rect, Reject.COLLISION, f"clearance {1000 * clear[i]:.0f} mm"))
         else:
-            ok.append(Validated(rect, float(opening_m[i]), float(approach[i]), region_list[i]))
+            ok.append(Validated(rect, opening[i], depth_in[i], region_list[i]))
     return ok, rejected
