@@ -26,11 +26,11 @@ def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Pa
         f"declutter {declutter['successes']}/{declutter['trials']}, kinds {row['failure_kinds']}"
     )
     assert row["scenes"] == SCENES and row["faults"] == 0
-    # Measured with the default (CNN) scorer: success 33/53 = 62.3 %, completion 1/6, declutter
-    # 33/48 = 68.8 % (with the thesis's heuristic: 34/52, 1/6, 34/48).
-    assert success["value"] >= 0.60
+    # Measured with the default (CNN) scorer: success 36/54 = 66.7 %, completion 1/6, declutter
+    # 36/48 = 75.0 % (before the perception coverage work of issue #4: 33/53, 1/6, 33/48).
+    assert success["value"] >= 0.64
     assert completion["successes"] >= 1
-    assert declutter["value"] >= 0.65
+    assert declutter["value"] >= 0.72
     # The report is recomputed from the scenes' journals alone, identically (`cell report RUN`).
     again = rescore(Path(report["folder"]))["robots"]["ur5"]
     assert again["success_rate"] == success and again["completion_rate"] == completion
