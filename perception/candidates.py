@@ -30,10 +30,10 @@ LINE_SOURCES: tuple[str, ...] = ("pca", "skeleton", "com_rotation")
 
 class CandidateParams(StrictParams):
     generators: tuple[Generator, ...] = GENERATORS
-    pca_step_px: float = Field(6.0, gt=0.0, description="spacing of PCA grasps along an axis [px]")
+    pca_step_px: float = Field(8.0, gt=0.0, description="spacing of PCA grasps along an axis [px]")
     skeleton_step_px: float = Field(10.0, gt=0.0, description="spacing of skeleton grasp centres [px]")
     skeleton_radius_px: float = Field(6.0, gt=0.0, description="r of the local skeleton orientation [px]")
-    com_step_deg: float = Field(7.5, gt=0.0, le=90.0, description="theta_rot_step [deg]")
+    com_step_deg: float = Field(10.0, gt=0.0, le=90.0, description="theta_rot_step [deg]")
     friction_cone_deg: float = Field(15.0, ge=0.0, le=45.0, description="arctan(mu), mu = 0.3 -> 15 deg")
     antipodal_sigma_px: float = Field(
         2.5, gt=0.0, le=10.0, description="outline smoothing for contact normals (r_antipodal) [px]"

@@ -43,7 +43,7 @@ def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
         [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
     )
     margin_px = GripperGeometry().contact_margin_m * K.fx / region.top_depth
-    assert len(grasps) == 24  # every 7.5 degrees over 180, all antipodal on a circle
+    assert len(grasps) == 18  # every 10 degrees over 180, all antipodal on a circle
     for g in grasps:
         assert np.hypot(g.center[0] - 300, g.center[1] - 200) < 1.5
         assert g.opening == pytest.approx(41 + 2 * margin_px, abs=2.5)
