@@ -2,7 +2,8 @@
 
 Depth (seed 000): per-pixel median of a few empty-bin frames; a pixel is foreground where the
 scene is closer than the background by more than a threshold (8 mm by default, the seed's 8 Kinect
-units). NaN-aware: pixels with no valid background or no valid reading are never foreground.
+units). NaN-aware: a pixel with no valid background or no reading is not foreground, unless it
+is a single dropped pixel inside an object (most of its neighbours are foreground).
 RGB (seed 004): an OpenCV Gaussian-mixture model trained on the empty-bin frames, frozen after.
 """
 
@@ -89,18 +90,26 @@ def _median_depth(
     return median, np.asarray(noise, dtype=np.float32)
 
 
-def _clean(mask: Mask, params: BackgroundParams) -> Mask:
+HOLE_NEIGHBOURS = 6  # a pixel without a reading is foreground when this many of its 8 neighbours are
+
+
+def _clean(mask: Mask, params: BackgroundParams, unknown: Mask | None = None) -> Mask:
     """Speckle removal that keeps thin structures, then an optional opening.
 
     A pixel stays foreground when at least ``min_neighbours`` of its 8 neighbours are: isolated
     pixels and pairs (depth noise on steep bin walls) go, a one-pixel line (an upright mug's
     rim seen from above) stays. An opening would erase that rim too, so it is off for depth by
-    default and on (3 px) for the noisier colour masks.
+    default and on (3 px) for the noisier colour masks. ``unknown`` pixels (no depth reading)
+    with ``HOLE_NEIGHBOURS`` foreground neighbours join the foreground: a dropped pixel inside
+    an object would otherwise be a hole that bends the outline's normals.
     """
-    if params.min_neighbours > 0:
+    if params.min_neighbours > 0 or unknown is not None:
         u8 = mask.view(np.uint8)
         count = cv2.boxFilter(u8, cv2.CV_8U, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        dropped = None if unknown is None else unknown & (count >= HOLE_NEIGHBOURS)
         mask = mask & (count > params.min_neighbours)  # the 3x3 sum counts the pixel itself
+        if dropped is not None:
+            mask |= dropped
     k = params.open_kernel_px or (3 if params.method == "rgb_gmm" else 1)
     if k > 1:
         kernel = np.ones((k, k), np.uint8)
@@ -129,7 +138,7 @@ class DepthBackground:
     def foreground(self, frame: RGBDFrame) -> Mask:
         with np.errstate(invalid="ignore"):
             mask = self.height(frame) > self.threshold  # NaN compares False
-        return _clean(mask, self.params)
+        return _clean(mask, self.params, np.isnan(frame.depth))
 
     def _check(self, frame: RGBDFrame) -> None:
         if frame.depth.shape != self.depth.shape:

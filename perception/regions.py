@@ -10,6 +10,7 @@ from perception.segmentation import regrow
 from perception.types import Region
 
 HEIGHT_PERCENTILE = 90.0  # robust top of a region: ignores noise spikes and edge pixels
+MIN_HOLE_PX = 12.0  # smaller holes (single dropped depth pixels) are left open: filling costs time
 
 
 def principal_angle(points_uv: npt.NDArray[np.float64]) -> float:
@@ -52,8 +53,8 @@ def find_regions(
             the mask is labelled without them, then they are grown back ``regrow_px`` into
             the labels around them.
         fill_holes: Pixels a region encloses belong to it (an upright mug's rim encloses its
-            interior and its steep walls, which give no depth). Heights come from the region's
-            own foreground pixels only.
+            interior and its steep walls, which give no depth), when a hole covers at least
+            ``MIN_HOLE_PX``. Heights come from the region's own foreground pixels only.
     """
     labels: npt.NDArray[np.int32] = np.zeros(mask.shape, dtype=np.int32)
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -92,8 +93,11 @@ def find_regions(
         crop_u8 = crop.astype(np.uint8)
         # Two levels: outer contours and the holes inside them (hierarchy[..., 3] >= 0: a parent).
         found, hierarchy = cv2.findContours(crop_u8, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-        contours = [c for c, link in zip(found, hierarchy[0], strict=True) if link[3] < 0]
-        if fill_holes and len(contours) < len(found):
+        links = hierarchy[0]
+        contours = [c for c, link in zip(found, links, strict=True) if link[3] < 0]
+        if fill_holes and any(
+            link[3] >= 0 and cv2.contourArea(c) >= MIN_HOLE_PX for c, link in zip(found, links, strict=True)
+        ):
             filled = np.zeros_like(crop_u8)
             cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
             unclaimed = window[gy + by : gy + by + h, gx + bx : gx + bx + w] == 0  # no other region's
