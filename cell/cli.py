@@ -32,6 +32,7 @@ from cell.sim_tools import (
     cmd_bench_motion,
     cmd_bench_perception,
     cmd_bench_world,
+    cmd_coverage,
     cmd_dataset,
     cmd_detect,
     cmd_motion_demo,
@@ -259,6 +260,14 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--out", type=Path, default=Path("det.png"))
     detect.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     detect.set_defaults(func=cmd_detect)
+    coverage = sub.add_parser(
+        "coverage", help="share of visible objects of seeded sim piles that get a validated grasp"
+    )
+    coverage.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    coverage.add_argument("--seeds", default="12", help="N (seeds 0..N-1) or FIRST:END")
+    coverage.add_argument("--objects", type=int, default=8, help="objects per pile")
+    coverage.add_argument("--json", action="store_true", help="one JSON line")
+    coverage.set_defaults(func=cmd_coverage)
     return parser
 
 

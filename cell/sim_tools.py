@@ -1,6 +1,7 @@
-"""The sim-only tools of the ``cell`` command: scene pictures, detection on a sim scene, the
-world, perception and motion benchmarks, the pick demo, recordings of a sim camera and the grasp
-dataset. Like the scenario runner, this module may reach the simulator (``drivers.sim``), lazily.
+"""The sim-only tools of the ``cell`` command: scene pictures, detection on a sim scene, grasp
+coverage of seeded piles, the world, perception and motion benchmarks, the pick demo, recordings
+of a sim camera and the grasp dataset. Like the scenario runner, this module may reach the
+simulator (``drivers.sim``), lazily.
 """
 
 from __future__ import annotations
@@ -112,6 +113,35 @@ def cmd_detect(args: argparse.Namespace) -> int:
             )
 
     asyncio.run(run())
+    return 0
+
+
+def cmd_coverage(args: argparse.Namespace) -> int:
+    """Share of visible objects of seeded piles that get a validated grasp on them (sim truth)."""
+    from drivers.sim.coverage import coverage_summary, pile_coverage
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    first, _, last = args.seeds.partition(":")
+    try:
+        seeds = range(int(first), int(last)) if last else range(int(first))
+    except ValueError:
+        raise ConfigError(Path("--seeds"), "", f"expected N or FIRST:END, got {args.seeds!r}") from None
+
+    async def run() -> list[Any]:
+        async with connected(drivers):
+            return await pile_coverage(world, drivers.camera, config.perception, seeds, args.objects)
+
+    rows = asyncio.run(run())
+    summary = {"config": str(config.path), "seeds": [seeds.start, seeds.stop], **coverage_summary(rows)}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    share = 100 * summary["fraction"]
+    print(f"covered {summary['covered']}/{summary['visible']} visible objects ({share:.1f} %)")
+    for miss in summary["misses"]:
+        reasons = ", ".join(f"{k} {v}" for k, v in miss["rejected"].items()) or "no candidate validated"
+        print(f"  seed {miss['seed']:3d}  {miss['object']:20s} {miss['visible_px']:5d} px  {reasons}")
     return 0
 
 

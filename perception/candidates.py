@@ -9,7 +9,7 @@ region of the frame, go through trimming, the other-object check and the antipod
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal, NamedTuple
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -34,9 +34,18 @@ class CandidateParams(StrictParams):
     skeleton_step_px: float = Field(10.0, gt=0.0, description="spacing of skeleton grasp centres [px]")
     skeleton_radius_px: float = Field(6.0, gt=0.0, description="r of the local skeleton orientation [px]")
     com_step_deg: float = Field(10.0, gt=0.0, le=90.0, description="theta_rot_step [deg]")
+    com_offsets_px: tuple[float, ...] = Field(
+        (0.0,), min_length=1, description="CoM lines also pass this far beside the centre [px]"
+    )
     friction_cone_deg: float = Field(15.0, ge=0.0, le=45.0, description="arctan(mu), mu = 0.3 -> 15 deg")
     antipodal_sigma_px: float = Field(
         2.5, gt=0.0, le=10.0, description="outline smoothing for contact normals (r_antipodal) [px]"
+    )
+    second_pass_density: float = Field(
+        3.0, ge=1.0, description="a region without a valid grasp gets lines this many times denser; 1 off"
+    )
+    second_pass_com_offsets_px: tuple[float, ...] = Field(
+        (0.0, -4.0, 4.0, -8.0, 8.0), min_length=1, description="CoM line offsets in the second pass [px]"
     )
     rectangle_shortcut: bool = Field(
         True, description="seed 000: a rectangular region gets only its MIP grasp (faster, fewer options)"
@@ -105,10 +114,14 @@ def skeleton_lines(region: Region, params: CandidateParams) -> Lines:
 
 
 def com_rotation_lines(region: Region, params: CandidateParams) -> Lines:
-    """Grasps through the centre of mass every ``com_step_deg`` over 180 degrees."""
+    """Grasps through the centre of mass every ``com_step_deg`` over 180 degrees, and through
+    points ``com_offsets_px`` beside it (across each closing direction)."""
     angles = np.deg2rad(np.arange(0.0, 180.0, params.com_step_deg))
     dirs = np.column_stack([np.cos(angles), np.sin(angles)])
-    return np.repeat(np.asarray(region.centroid)[None, :], len(angles), axis=0), dirs
+    offsets = np.asarray(params.com_offsets_px, dtype=np.float64)
+    perp = np.column_stack([-dirs[:, 1], dirs[:, 0]])
+    centres = np.asarray(region.centroid)[None, None, :] + offsets[:, None, None] * perp[None, :, :]
+    return centres.reshape(-1, 2), np.tile(dirs, (len(offsets), 1))
 
 
 LINE_GENERATORS: dict[str, Callable[[Region, CandidateParams], Lines]] = {
@@ -118,11 +131,17 @@ LINE_GENERATORS: dict[str, Callable[[Region, CandidateParams], Lines]] = {
 }
 
 
-class Candidates(NamedTuple):
-    """A frame's candidates, and the regions whose rectangular special case stood in for lines."""
-
-    rects: list[GraspRect]
-    shortcut: list[Region]  # regions that got only their MIP rectangle grasp
+def second_pass(params: CandidateParams) -> CandidateParams:
+    """The generators' settings for the second pass: steps divided by ``second_pass_density``."""
+    k = params.second_pass_density
+    return params.model_copy(
+        update={
+            "pca_step_px": params.pca_step_px / k,
+            "skeleton_step_px": params.skeleton_step_px / k,
+            "com_step_deg": params.com_step_deg / k,
+            "com_offsets_px": params.second_pass_com_offsets_px,
+        }
+    )
 
 
 def frame_candidates(
@@ -131,26 +150,24 @@ def frame_candidates(
     gripper: GripperGeometry,
     fx: float,
     params: CandidateParams,
-) -> Candidates:
+) -> list[GraspRect]:
     """Every configured generator's candidates for every region of a frame.
 
     Gripper sizes are converted to pixels at each region's top depth (``fx`` [px]). With
     ``rectangle_shortcut`` a rectangular region gets its MIP grasp alone (seed 000); when that
-    grasp fails validation the pipeline asks :func:`line_candidates` for that region's lines.
+    grasp fails validation the pipeline's second pass asks :func:`line_candidates` for lines.
     """
     out: list[GraspRect] = []
-    shortcut: list[Region] = []
     with_lines: list[Region] = []
     for region in regions:
         if "mip" in params.generators:
             mip, rectangular = mip_grasps(region, gripper.finger_width_m * fx / region.top_depth)
             out.extend(mip)
             if params.rectangle_shortcut and rectangular:
-                shortcut.append(region)  # seed 000: the special case's grasp is used directly
-                continue
+                continue  # seed 000: the special case's grasp is used directly
         with_lines.append(region)
     out.extend(line_candidates(with_lines, labels, gripper, fx, params, regions))
-    return Candidates(out, shortcut)
+    return out
 
 
 def line_candidates(

@@ -20,7 +20,7 @@ from pydantic import Field
 from drivers.base import RGBDFrame
 from drivers.params import StrictParams
 from perception.background import BackgroundModel, BackgroundParams
-from perception.candidates import CandidateParams, frame_candidates, line_candidates
+from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
 from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
@@ -125,19 +125,23 @@ class GraspDetector:
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
         gripper, candidates = self.params.gripper, self.params.candidates
-        rects, shortcut = frame_candidates(regions, labels, gripper, fx, candidates)
+        rects = frame_candidates(regions, labels, gripper, fx, candidates)
         lap("candidates")
         min_valid = self.params.min_valid_fraction
         valid, rejected = validate(rects, by_label, depth, height, fx, gripper, min_valid)
-        # A rectangle whose one MIP grasp failed (a wall or a neighbour under a finger) gets the
-        # line generators' grasps after all, e.g. closing along a wall instead of across it.
+        lap("validation")
+        # Second pass: a region left without a valid grasp (a rectangle whose MIP grasp met a wall,
+        # an object squeezed between neighbours) gets the line generators again, denser and with
+        # CoM lines beside the centre too, so a finger can find a gap. Only the hard regions
+        # pay for it.
         held = {v.rect.region for v in valid}
-        retry = [r for r in shortcut if r.label not in held]
-        if retry:
-            more = line_candidates(retry, labels, gripper, fx, candidates, regions)
+        hard = [r for r in regions if r.label not in held]
+        if hard and candidates.second_pass_density > 1.0:
+            more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
             ok, no = validate(more, by_label, depth, height, fx, gripper, min_valid)
             valid, rejected = valid + ok, rejected + no
-        lap("validation")
+            rects = rects + more
+        lap("second_pass")
         if not valid:
             reason = "no candidate grasps" if not rects else "no candidate passed validation"
             return Detection([], rejected, regions, reason, timings)

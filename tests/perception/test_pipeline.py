@@ -39,7 +39,7 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
 def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
     regions, labels, _ = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
     (region,) = regions
-    grasps, _ = frame_candidates(
+    grasps = frame_candidates(
         [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
     )
     margin_px = GripperGeometry().contact_margin_m * K.fx / region.top_depth

@@ -85,7 +85,7 @@ def test_a_lower_neighbour_beside_a_finger_is_left_to_the_depth_check() -> None:
         f = frame(depth)
         regions, labels = find_regions(background.foreground(f), background.depth - depth, depth, 40)
         (own,) = [r for r in regions if abs((FLOOR - r.top_depth) - 0.03) < 0.004]
-        rects, _ = frame_candidates(regions, labels, GripperGeometry(), K.fx, params)
+        rects = frame_candidates(regions, labels, GripperGeometry(), K.fx, params)
         across_x = [
             r for r in rects if r.region == own.label and abs(np.sin(r.angle)) < 0.1
         ]  # closing along u: the right finger lands beside or on the neighbour
