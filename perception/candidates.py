@@ -44,6 +44,9 @@ class CandidateParams(StrictParams):
     second_pass_density: float = Field(
         3.0, ge=1.0, description="a region without a valid grasp gets lines this many times denser; 1 off"
     )
+    second_pass_regions: int = Field(
+        3, ge=0, description="at most this many regions (the highest first) get the second pass"
+    )
     second_pass_com_offsets_px: tuple[float, ...] = Field(
         (0.0, -4.0, 4.0, -8.0, 8.0), min_length=1, description="CoM line offsets in the second pass [px]"
     )

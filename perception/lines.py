@@ -101,20 +101,12 @@ def normal_field(
     return NormalField(np.asarray(smooth, dtype=np.float32), (x0, y0))
 
 
-def sample_pixels(
-    image: npt.NDArray[Any], pts: FloatArray, outside: float
-) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
-    """Nearest-pixel values of ``image`` at ``pts`` (..., 2) [u, v], ``outside`` off the image.
-
-    Returns the values (same dtype as ``image``) and where the points fall inside the image.
-    """
-    return sample_uv(image, pts[..., 0], pts[..., 1], outside)
-
-
 def sample_uv(
     image: npt.NDArray[Any], u_px: FloatArray, v_px: FloatArray, outside: float
 ) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
-    """:func:`sample_pixels` with the coordinates as two arrays of one shape [px]."""
+    """Nearest-pixel values of ``image`` at (``u_px``, ``v_px``), two arrays of one shape [px];
+    ``outside`` where a point falls off the image. Returns the values (``image``'s dtype) and
+    where the points fall inside the image."""
     h, w = image.shape
     u = np.rint(u_px).astype(np.intp)
     v = np.rint(v_px).astype(np.intp)
@@ -128,7 +120,6 @@ def sample_uv(
 _ALONG, _ACROSS = np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5))
 FOOTPRINT_ALONG = _ALONG.ravel()  # sample offsets in finger thicknesses, outward from the face
 FOOTPRINT_ACROSS = _ACROSS.ravel()  # and in finger widths, across the closing direction
-SIDES = np.array([-1.0, 1.0])
 
 
 def finger_samples(
@@ -137,23 +128,23 @@ def finger_samples(
     half_open: FloatArray,
     thickness_px: FloatArray | float,
     width_px: FloatArray | float,
-) -> FloatArray:
-    """Sample points (N, 2, S, 2) covering both finger footprints, outward from the inner faces.
+) -> tuple[FloatArray, FloatArray]:
+    """Sample points covering both finger footprints, outward from the inner faces.
 
+    Returns their u and v [px], each (N, 2, S): candidate, finger (the -dir side first), sample.
     ``thickness_px`` and ``width_px`` are scalars or (N,) arrays (each candidate's own scale).
+    Built as two (N, S) planes rather than one (N, 2, S, 2) broadcast: several times fewer
+    temporaries for the thousand-odd candidates of a cluttered frame.
     """
     n = len(centres)
-    perp = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    a = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * FOOTPRINT_ALONG  # (N, S)
-    c = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * FOOTPRINT_ACROSS
-    # Outward distance from the centre of each sample, for both fingers (sign -1, +1): (N, 2, S).
-    outward = half_open[:, None, None] + a[:, None, :]
-    signed = outward * SIDES[None, :, None]
-    return (
-        centres[:, None, None, :]
-        + signed[..., None] * dirs[:, None, None, :]
-        + c[:, None, :, None] * perp[:, None, None, :]
-    )
+    along = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * FOOTPRINT_ALONG
+    across = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * FOOTPRINT_ACROSS
+    outward = half_open[:, None] + along  # (N, S): distance from the centre along the closing line
+    dx, dy = dirs[:, :1], dirs[:, 1:]
+    base_u = centres[:, :1] - across * dy  # across the line: perp = (-dy, dx)
+    base_v = centres[:, 1:] + across * dx
+    du, dv = outward * dx, outward * dy
+    return np.stack([base_u - du, base_u + du], axis=1), np.stack([base_v - dv, base_v + dv], axis=1)
 
 
 def grasps_from_lines(
@@ -196,8 +187,8 @@ def grasps_from_lines(
     exit_ = centres + (last - reach)[:, None] * dirs
     inner = (last - first) / 2.0 + 0.5 + lines.margin[idx]  # half the trimmed opening
     mid = (entry + exit_) / 2.0
-    samples = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
-    hit, _ = sample_pixels(labels, samples, 0)
+    u, v = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
+    hit, _ = sample_uv(labels, u, v, 0)
     own_label = lines.labels[idx][:, None, None]
     in_the_way = top_depth[hit] < top_depth[own_label] + clearance_m  # label 0 is +inf: free
     clear = ~((hit != own_label) & in_the_way).reshape(len(idx), -1).any(axis=1)

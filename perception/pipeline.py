@@ -133,9 +133,11 @@ class GraspDetector:
         # Second pass: a region left without a valid grasp (a rectangle whose MIP grasp met a wall,
         # an object squeezed between neighbours) gets the line generators again, denser and with
         # CoM lines beside the centre too, so a finger can find a gap. Only the hard regions
-        # pay for it.
+        # pay for it, and at most ``second_pass_regions`` of them, the highest first (the ranking
+        # takes the highest object first anyway), so a frame of packed boxes stays cheap.
         held = {v.rect.region for v in valid}
-        hard = [r for r in regions if r.label not in held]
+        hard = sorted((r for r in regions if r.label not in held), key=lambda r: -r.height)
+        hard = hard[: candidates.second_pass_regions]
         if hard and candidates.second_pass_density > 1.0:
             more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
             ok, no = validate(more, by_label, depth, height, fx, gripper, min_valid)

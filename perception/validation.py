@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from perception.gripper import GripperGeometry
-from perception.lines import finger_samples, sample_pixels
+from perception.lines import finger_samples, sample_uv
 from perception.types import GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
@@ -57,10 +57,10 @@ def validate(
     opening_m = np.array([r.opening for r in rects]) * top_depth / fx
     # Finger footprints at each candidate's own depth scale: (N, 2, S, 2).
     px_per_m = fx / top_depth
-    samples = finger_samples(
+    u, v = finger_samples(
         centres, dirs, half, gripper.finger_thickness_m * px_per_m, gripper.finger_width_m * px_per_m
     )
-    d, inside = sample_pixels(depth, samples, np.nan)
+    d, inside = sample_uv(depth, u, v, np.nan)
     valid_fraction = np.isfinite(d).mean(axis=2)  # (N, 2)
     # Depth-aware clearance in absolute depth: how far below the object's top the highest surface
     # under either finger lies. Neighbours, stacked objects and bin walls all count (the walls
