@@ -78,20 +78,32 @@ class CnnScorer:
 
     With ``blend`` the thesis's heuristic is averaged in (``cnn+heuristic``). Torch runs on one
     thread: a frame's batch is a few dozen patches, and the cell's other work needs the cores.
+    Only the grasps on the ``top_regions`` highest regions go through the network: the ranking
+    orders regions by height before score, so scores only compare grasps of one region, and the
+    lower regions' grasps (tried only after those above are gone) keep the heuristic's order.
     """
 
-    def __init__(self, model: TrainedModel, blend: bool = False) -> None:
+    def __init__(self, model: TrainedModel, blend: bool = False, top_regions: int = 3) -> None:
         self.model = model
         self.blend = blend
+        self.top_regions = top_regions
         self.name = "cnn+heuristic" if blend else "cnn"
         import torch
 
         torch.set_num_threads(1)
 
     def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
-        patches = standardise(grasp_patches(frame, rects, regions), self.model.mean, self.model.std)
+        scores = heuristic_scores(rects, regions)
+        labels = {r.region for r in rects}
+        top = set(sorted(labels, key=lambda label: -regions[label].height)[: self.top_regions])
+        chosen = [i for i, r in enumerate(rects) if r.region in top]
+        if not chosen:
+            return scores
+        picked = [rects[i] for i in chosen]
+        patches = standardise(grasp_patches(frame, picked, regions), self.model.mean, self.model.std)
         p = self.model.success_probability(patches)
-        return (p + heuristic_scores(rects, regions)) / 2.0 if self.blend else p
+        scores[chosen] = (p + scores[chosen]) / 2.0 if self.blend else p
+        return scores
 
 
 def rank_order(heights: FloatArray, scores: FloatArray) -> npt.NDArray[np.int64]:
