@@ -43,9 +43,8 @@ class PerceptionParams(StrictParams):
     scorer_weights: str | None = Field(
         None, description="cnn scorers: weights file; default the shipped perception/data/grasp_cnn.pt"
     )
-    cnn_regions: int = Field(
-        3, ge=1, description="cnn scorers: the grasps of this many highest regions go through the network"
-    )
+    cnn_regions: int = Field(3, ge=1, description="cnn scorers: regions (highest first) the network re-ranks")
+    cnn_per_region: int = Field(6, ge=1, description="cnn scorers: the heuristic's best this many per region")
     min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="valid depth under each finger")
     avoid_radius_m: float = Field(
         0.015, ge=0.0, description="grasps this close to a failed one are skipped [m]"
@@ -66,7 +65,8 @@ def make_scorer(params: PerceptionParams) -> GraspScorer:
         from perception.model import DEFAULT_WEIGHTS, load_model_cached  # torch only when asked for
 
         path = Path(params.scorer_weights) if params.scorer_weights else DEFAULT_WEIGHTS
-        return CnnScorer(load_model_cached(path), params.scorer == "cnn+heuristic", params.cnn_regions)
+        model = load_model_cached(path)
+        return CnnScorer(model, params.scorer == "cnn+heuristic", params.cnn_regions, params.cnn_per_region)
     return HeuristicScorer()
 
 

@@ -78,31 +78,43 @@ class CnnScorer:
 
     With ``blend`` the thesis's heuristic is averaged in (``cnn+heuristic``). Torch runs on one
     thread: a frame's batch is a few dozen patches, and the cell's other work needs the cores.
-    Only the grasps on the ``top_regions`` highest regions go through the network: the ranking
-    orders regions by height before score, so scores only compare grasps of one region, and the
-    lower regions' grasps (tried only after those above are gone) keep the heuristic's order.
+    The network re-ranks the heuristic's ``per_region`` best grasps of each of the
+    ``top_regions`` highest regions: the ranking orders regions by height before score, so scores
+    only ever compare grasps of one region; within a region the network's picks come first (a
+    probability in [0, 1]), then the rest in the heuristic's order (its score minus 1), and lower
+    regions (tried only after those above are gone) keep the heuristic's order. This bounds the
+    network's batch however many candidates the generators find.
     """
 
-    def __init__(self, model: TrainedModel, blend: bool = False, top_regions: int = 3) -> None:
+    def __init__(
+        self, model: TrainedModel, blend: bool = False, top_regions: int = 3, per_region: int = 6
+    ) -> None:
         self.model = model
         self.blend = blend
         self.top_regions = top_regions
+        self.per_region = per_region
         self.name = "cnn+heuristic" if blend else "cnn"
         import torch
 
         torch.set_num_threads(1)
 
     def score(self, frame: RGBDFrame, rects: list[GraspRect], regions: dict[int, Region]) -> FloatArray:
-        scores = heuristic_scores(rects, regions)
+        heuristic = heuristic_scores(rects, regions)
+        scores = heuristic.copy()
         labels = {r.region for r in rects}
-        top = set(sorted(labels, key=lambda label: -regions[label].height)[: self.top_regions])
-        chosen = [i for i, r in enumerate(rects) if r.region in top]
+        top = sorted(labels, key=lambda label: -regions[label].height)[: self.top_regions]
+        chosen: list[int] = []
+        for label in top:
+            members = [i for i, r in enumerate(rects) if r.region == label]
+            members.sort(key=lambda i: -heuristic[i])
+            chosen += members[: self.per_region]
+            scores[members[self.per_region :]] -= 1.0  # after the network's picks of this region
         if not chosen:
             return scores
         picked = [rects[i] for i in chosen]
         patches = standardise(grasp_patches(frame, picked, regions), self.model.mean, self.model.std)
         p = self.model.success_probability(patches)
-        scores[chosen] = (p + scores[chosen]) / 2.0 if self.blend else p
+        scores[chosen] = (p + heuristic[chosen]) / 2.0 if self.blend else p
         return scores
 
 

@@ -101,3 +101,23 @@ def test_the_optimised_inference_graph_scores_as_the_trained_network() -> None:
         with torch.inference_mode():
             eager = torch.softmax(model.net(torch.from_numpy(x)), 1)[:, 1].double().numpy()
         np.testing.assert_allclose(model.success_probability(x), eager, atol=1e-5)
+
+
+def test_the_network_reranks_the_heuristics_best_of_the_highest_regions_only() -> None:
+    """Two boxes, the taller first: the network scores two grasps of the taller (per_region=2);
+    its other grasps rank after those, and the lower box keeps the heuristic's scores."""
+    tall, low = rect_mask((250, 240), (40, 24), 0.0), rect_mask((400, 240), (40, 24), 0.0)
+    depth = with_shape(with_shape(floor(), tall, 0.05), low, 0.03)
+    f = frame(depth)
+    params = PerceptionParams(scorer="cnn", cnn_regions=1, cnn_per_region=2)
+    detector = GraspDetector(params, DepthBackground([frame(floor())]))
+    regions = {r.label: r for r in detector.detect(f).regions}
+    top, other = sorted(regions, key=lambda label: -regions[label].height)
+    rects = [GraspRect((250.0 + dx, 240.0), np.pi / 2, 32.0, 10.0, "test", top) for dx in (-8, -4, 0, 4, 8)]
+    rects += [GraspRect((400.0 + dx, 240.0), np.pi / 2, 32.0, 10.0, "test", other) for dx in (-4, 0, 4)]
+    scores = detector.scorer.score(f, rects, regions)
+    heuristic = make_scorer(PerceptionParams(scorer="heuristic")).score(f, rects, regions)
+    best_two = set(np.argsort(-heuristic[:5], kind="stable")[:2].tolist())
+    for i in range(5):
+        assert (0.0 <= scores[i] <= 1.0) if i in best_two else (scores[i] < 0.0)
+    np.testing.assert_allclose(scores[5:], heuristic[5:])
