@@ -13,7 +13,7 @@ from perception.pipeline import GraspDetector, PerceptionParams
 from perception.regions import find_regions
 from perception.types import GraspRect, Reject
 from perception.validation import validate
-from tests.perception.synthetic import K, disk_mask, floor, frame, rect_mask, with_shape
+from tests.perception.synthetic import FLOOR, K, disk_mask, floor, frame, rect_mask, with_shape
 
 
 def regions_of(depth: np.ndarray) -> tuple[list, np.ndarray, np.ndarray]:
@@ -159,3 +159,21 @@ def test_depth_background_refresh_takes_the_new_empty_bin() -> None:
     assert background.foreground(frame(raised)).all()
     background.refresh([frame(raised)])
     assert not background.foreground(frame(raised)).any()
+
+
+def test_an_upright_mug_seen_as_a_thin_rim_is_one_disk_to_grasp_across() -> None:
+    """The depth camera sees an upright mug's one-pixel rim, NaN on its steep walls and the floor
+    inside: the rim survives speckle removal, its region owns the interior, and a grasp closes
+    across the whole mug rather than on the rim."""
+    depth = floor()
+    outer, rim = disk_mask((320, 240), 22), disk_mask((320, 240), 21)
+    depth[outer & ~rim] = FLOOR - 0.06  # the one-pixel rim, 6 cm up
+    depth[rim & ~disk_mask((320, 240), 18)] = np.nan  # the inner wall gives no reading
+    speckle = np.random.default_rng(0).random(depth.shape) < 0.0005
+    depth[speckle & ~outer] = FLOOR - 0.02  # isolated noise pixels on the floor
+    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(floor())]))
+    result = detector.detect(frame(depth))
+    (region,) = [r for r in result.regions if r.area > 100]
+    assert region.area > 0.9 * np.pi * 22**2  # the interior belongs to the mug
+    assert region.height == pytest.approx(0.06, abs=0.005)  # from the rim, not the floor inside
+    assert result.grasps and all(g.rect.opening > 2 * 22 for g in result.grasps)
