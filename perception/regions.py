@@ -40,7 +40,6 @@ def find_regions(
     min_area: int,
     cut: npt.NDArray[np.bool_] | None = None,
     regrow_px: int = 0,
-    fill_holes: bool = True,
 ) -> tuple[list[Region], npt.NDArray[np.int32]]:
     """Label ``mask`` (H, W) into regions; returns them and the (H, W) label image (0 = none).
 
@@ -52,9 +51,10 @@ def find_regions(
         cut: Foreground pixels on edges between objects (:func:`perception.segmentation.edge_cut`);
             the mask is labelled without them, then they are grown back ``regrow_px`` into
             the labels around them.
-        fill_holes: Pixels a region encloses belong to it (an upright mug's rim encloses its
-            interior and its steep walls, which give no depth), when a hole covers at least
-            ``MIN_HOLE_PX``. Heights come from the region's own foreground pixels only.
+
+    Pixels a region encloses belong to it (an upright mug's rim encloses its interior and its
+    steep walls, which give no depth) when a hole covers at least ``MIN_HOLE_PX``; heights come
+    from the region's own foreground pixels only.
     """
     labels: npt.NDArray[np.int32] = np.zeros(mask.shape, dtype=np.int32)
     rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
@@ -95,7 +95,7 @@ def find_regions(
         found, hierarchy = cv2.findContours(crop_u8, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
         links = hierarchy[0]
         contours = [c for c, link in zip(found, links, strict=True) if link[3] < 0]
-        if fill_holes and any(
+        if any(
             link[3] >= 0 and cv2.contourArea(c) >= MIN_HOLE_PX for c, link in zip(found, links, strict=True)
         ):
             filled = np.zeros_like(crop_u8)
