@@ -17,6 +17,7 @@ from pathlib import Path
 
 import yaml
 
+from cell.allocator import keep_freed_memory
 from cell.commands import (
     cmd_bench_bus,
     cmd_bench_cycle,
@@ -124,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench_perc.add_argument("--repeats", type=int, default=5, help="detections per frame")
     bench_perc.add_argument("--json", action="store_true", help="one JSON line")
     bench_perc.add_argument("--scorer", choices=["heuristic", "random", "cnn", "cnn+heuristic"], default=None)
+    bench_perc.add_argument(
+        "--default-allocator",
+        action="store_true",
+        help="leave glibc's malloc at its defaults (cell keeps freed memory: cell/allocator.py)",
+    )
     bench_perc.set_defaults(func=cmd_bench_perception)
 
     bench_motion = bench.add_parser("motion", help="IK and trajectory times, pick-cycle duration per robot")
@@ -277,6 +283,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.connect = ["tcp/127.0.0.1:7447"]
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    if not getattr(args, "default_allocator", False):
+        keep_freed_memory()  # perception's per-frame buffers reuse pages instead of faulting them in
     try:
         return int(args.func(args))
     except CellError as exc:

@@ -19,6 +19,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from cell.allocator import keep_freed_memory
 from cell.controller import CellFault
 from cell.journal import read_journal
 from cell.scenario_score import SceneScore, score_scene, summarise
@@ -40,8 +41,10 @@ class SceneJob:
 
 
 def _quiet_worker() -> None:
-    """One compute thread per worker process: the scenes themselves fill the cores."""
+    """One compute thread per worker process: the scenes themselves fill the cores. A spawned
+    worker does not run ``cell``'s startup, so it keeps freed memory here (cell/allocator.py)."""
     os.environ["OMP_NUM_THREADS"] = "1"
+    keep_freed_memory()
     import cv2
 
     cv2.setNumThreads(1)

@@ -257,6 +257,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         "config": str(config.path),
         "scorer": params.scorer,
         "threads": "1 (NumPy/OpenCV/torch calls on the calling thread)",
+        "allocator": "glibc defaults" if args.default_allocator else "keeps freed memory (cell/allocator.py)",
         **bench_perception(by_count, params, background, args.repeats),
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))

@@ -11,12 +11,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Literal
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
 from drivers.params import StrictParams
+from perception.generators import FrameLines, com_rotation_lines, pca_lines, skeleton_lines
 from perception.gripper import GripperGeometry
 from perception.lines import LineBatch, grasps_from_lines, normal_field
 from perception.mip import mip_grasps
@@ -55,82 +55,10 @@ class CandidateParams(StrictParams):
     )
 
 
-Lines = tuple[FloatArray, FloatArray]  # centres (N, 2) [px], unit closing directions (N, 2)
-
-
-def _axis_lines(pts: FloatArray, centre: FloatArray, closing_angle: float, step: float) -> Lines:
-    """Lines closing along ``closing_angle``, centred every ``step`` px along the other axis."""
-    d = np.array([np.cos(closing_angle), np.sin(closing_angle)])
-    axis = np.array([-d[1], d[0]])
-    s = (pts - centre) @ axis
-    offsets = np.arange(np.ceil(s.min() / step) * step, s.max() + 1e-9, step)
-    return centre + offsets[:, None] * axis, np.repeat(d[None, :], len(offsets), axis=0)
-
-
-def pca_lines(region: Region, params: CandidateParams) -> Lines:
-    """Grasps orthogonal to the major axis and to the minor axis, every ``pca_step_px``.
-
-    The region's extent along each axis is taken from its contour, which bounds every pixel.
-    """
-    pts, c = region.contour.astype(np.float64), np.asarray(region.centroid)
-    a = _axis_lines(pts, c, region.angle + np.pi / 2, params.pca_step_px)
-    b = _axis_lines(pts, c, region.angle, params.pca_step_px)
-    return np.vstack([a[0], b[0]]), np.vstack([a[1], b[1]])
-
-
-def skeleton(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """Medial ridge of a binary mask: pixels whose distance to the background is a local maximum.
-
-    Like the thesis's thinning skeleton it runs midway between the contours; it need not be
-    connected, since only its points and their local orientation are used.
-    """
-    padded = cv2.copyMakeBorder(mask.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
-    dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
-    ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
-    return np.asarray(ridge[1:-1, 1:-1], dtype=bool)
-
-
-def skeleton_lines(region: Region, params: CandidateParams) -> Lines:
-    """Grasps orthogonal to the local skeleton orientation (thesis eqs. 2.2-2.8).
-
-    Centres are skeleton pixels thinned to one per ``skeleton_step_px`` cell; the orientation at
-    each is the major axis of the skeleton pixels within ``skeleton_radius_px``.
-    """
-    vs, us = np.nonzero(skeleton(region.mask))
-    if len(us) == 0:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    pts = np.column_stack([us + region.bbox[0], vs + region.bbox[1]]).astype(np.float64)
-    cells = np.floor(pts / params.skeleton_step_px).astype(np.int64)
-    _, first = np.unique(cells[:, 0] * 1_000_003 + cells[:, 1], return_index=True)
-    centres = pts[np.sort(first)]
-    offsets = pts[None, :, :] - centres[:, None, :]  # (K, P, 2)
-    near = ((offsets**2).sum(axis=2) <= params.skeleton_radius_px**2).astype(np.float64)  # (K, P)
-    count = near.sum(axis=1)
-    mean = (near[:, :, None] * offsets).sum(axis=1) / count[:, None]
-    centred = (offsets - mean[:, None, :]) * near[:, :, None]
-    sxx = (centred[:, :, 0] ** 2).sum(axis=1)
-    syy = (centred[:, :, 1] ** 2).sum(axis=1)
-    sxy = (centred[:, :, 0] * centred[:, :, 1]).sum(axis=1)
-    theta = 0.5 * np.arctan2(2 * sxy, sxx - syy) + np.pi / 2
-    theta = np.where(count >= 2, theta, region.angle + np.pi / 2)  # isolated pixel: across the body
-    return centres, np.column_stack([np.cos(theta), np.sin(theta)])
-
-
-def com_rotation_lines(region: Region, params: CandidateParams) -> Lines:
-    """Grasps through the centre of mass every ``com_step_deg`` over 180 degrees, and through
-    points ``com_offsets_px`` beside it (across each closing direction)."""
-    angles = np.deg2rad(np.arange(0.0, 180.0, params.com_step_deg))
-    dirs = np.column_stack([np.cos(angles), np.sin(angles)])
-    offsets = np.asarray(params.com_offsets_px, dtype=np.float64)
-    perp = np.column_stack([-dirs[:, 1], dirs[:, 0]])
-    centres = np.asarray(region.centroid)[None, None, :] + offsets[:, None, None] * perp[None, :, :]
-    return centres.reshape(-1, 2), np.tile(dirs, (len(offsets), 1))
-
-
-LINE_GENERATORS: dict[str, Callable[[Region, CandidateParams], Lines]] = {
-    "pca": pca_lines,
-    "skeleton": skeleton_lines,
-    "com_rotation": com_rotation_lines,
+LINE_GENERATORS: dict[str, Callable[[list[Region], CandidateParams], FrameLines]] = {
+    "pca": lambda regions, p: pca_lines(regions, p.pca_step_px),
+    "skeleton": lambda regions, p: skeleton_lines(regions, p.skeleton_step_px, p.skeleton_radius_px),
+    "com_rotation": lambda regions, p: com_rotation_lines(regions, p.com_step_deg, p.com_offsets_px),
 }
 
 
@@ -185,21 +113,23 @@ def line_candidates(
 
     ``labels`` and ``frame_regions`` are the whole frame's: every neighbour's top counts.
     """
-    parts: list[tuple[Lines, Region, int]] = []
-    for region in regions:
-        for source, name in enumerate(LINE_SOURCES):
-            if name in params.generators:
-                parts.append((LINE_GENERATORS[name](region, params), region, source))
-    parts = [p for p in parts if len(p[0][0])]
-    if not parts:
+    parts = [
+        (LINE_GENERATORS[name](regions, params), source)
+        for source, name in enumerate(LINE_SOURCES)
+        if name in params.generators
+    ]
+    if not parts or not sum(len(lines.region) for lines, _ in parts):
         return []
-    counts = [len(lines[0]) for lines, _, _ in parts]
-    px_per_line = np.repeat([fx / r.top_depth for _, r, _ in parts], counts)
+    region_of = np.concatenate([lines.region for lines, _ in parts])
+    sources = np.concatenate([np.full(len(lines.region), s, np.int32) for lines, s in parts])
+    order = np.lexsort((sources, region_of))  # region by region, generators in order (stable)
+    region_of, sources = region_of[order], sources[order]
+    px_per_line = (fx / np.array([r.top_depth for r in regions]))[region_of]
     batch = LineBatch(
-        centres=np.vstack([lines[0] for lines, _, _ in parts]),
-        dirs=np.vstack([lines[1] for lines, _, _ in parts]),
-        labels=np.repeat([r.label for _, r, _ in parts], counts).astype(np.int32),
-        sources=np.repeat([s for _, _, s in parts], counts).astype(np.int32),
+        centres=np.vstack([lines.centres for lines, _ in parts])[order],
+        dirs=np.vstack([lines.dirs for lines, _ in parts])[order],
+        labels=np.array([r.label for r in regions], np.int32)[region_of],
+        sources=sources,
         half_opening=np.maximum(2, np.rint(gripper.max_opening_m * px_per_line / 2)).astype(np.int64),
         margin=gripper.contact_margin_m * px_per_line,
         finger_width=gripper.finger_width_m * px_per_line,

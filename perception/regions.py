@@ -33,6 +33,18 @@ def _quantile(values: npt.NDArray[np.float32], q: float) -> float:
     return float(np.partition(values, k)[k])
 
 
+def _drop_labels(window: npt.NDArray[np.int32], count: int, kept: list[int]) -> npt.NDArray[np.generic]:
+    """``window`` with every label not in ``kept`` set to 0: uint8 through a lookup table when
+    there are at most 256 labels (the usual frame), else int32."""
+    if count <= 256:
+        table = np.zeros(256, np.uint8)
+        table[kept] = kept
+        return np.asarray(cv2.LUT(window.astype(np.uint8), table))
+    wide = np.zeros(count, np.int32)
+    wide[kept] = kept
+    return wide[window]
+
+
 def find_regions(
     mask: npt.NDArray[np.bool_],
     height: npt.NDArray[np.float32],
@@ -64,26 +76,19 @@ def find_regions(
     y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
     fg = mask[y0:y1, x0:x1]
     seeds = fg if cut is None else fg & ~cut[y0:y1, x0:x1]
-    count, window, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
-        seeds.astype(np.uint8), 8, cv2.CV_32S, cv2.CCL_GRANA
-    )
-    window = np.asarray(window, dtype=np.int32)
-    kept = [label for label in range(1, count) if stats[label][4] >= min_area]
-    grow = 0 if cut is None else regrow_px
-    if grow:
-        keep = np.zeros(count, dtype=np.int32)
-        keep[kept] = kept
-        window = regrow(keep[window], fg, grow)
-    win_h, win_w = window.shape
+    # Labels without OpenCV's statistics (those cost six times the labelling itself): areas
+    # from one bincount, each kept region's box from its own pixels below.
+    count, seed_labels = cv2.connectedComponents(seeds.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    areas = np.bincount(seed_labels.ravel(), minlength=count)
+    kept = [label for label in range(1, count) if areas[label] >= min_area]
+    window = _drop_labels(seed_labels, count, kept)
+    if cut is not None and regrow_px:
+        window = regrow(window, fg, regrow_px)
     regions: list[Region] = []
     for label in kept:
-        sx, sy, sw, sh, _ = (int(v) for v in stats[label])
-        # A grown label reaches at most ``grow`` px beyond its seed's box.
-        gx, gy = max(0, sx - grow), max(0, sy - grow)
-        loose = window[gy : min(win_h, sy + sh + grow), gx : min(win_w, sx + sw + grow)] == label
-        bx, by, w, h = cv2.boundingRect(loose.astype(np.uint8))
-        crop = loose[by : by + h, bx : bx + w]
-        x, y = gx + bx + x0, gy + by + y0
+        wx, wy, w, h = cv2.boundingRect((window == label).view(np.uint8))
+        crop = window[wy : wy + h, wx : wx + w] == label
+        x, y = wx + x0, wy + y0
         region_height = height[y : y + h, x : x + w][crop]
         region_depth = depth[y : y + h, x : x + w][crop]
         finite_h = region_height[np.isfinite(region_height)]
@@ -100,7 +105,7 @@ def find_regions(
         ):
             filled = np.zeros_like(crop_u8)
             cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
-            unclaimed = window[gy + by : gy + by + h, gx + bx : gx + bx + w] == 0  # no other region's
+            unclaimed = window[wy : wy + h, wx : wx + w] == 0  # no other region's
             crop = crop | (filled.view(bool) & unclaimed)
             crop_u8 = crop.view(np.uint8)
         contour = max(contours, key=len).reshape(-1, 2) + np.array([x, y])

@@ -24,7 +24,6 @@ from pydantic import Field
 from drivers.params import StrictParams
 
 Mask = npt.NDArray[np.bool_]
-Labels = npt.NDArray[np.int32]
 KERNEL_3X3 = np.ones((3, 3), np.uint8)
 
 
@@ -95,13 +94,15 @@ def edge_cut(
     return cut
 
 
-def regrow(seeds: Labels, mask: Mask, iterations: int) -> Labels:
-    """Grow labels into unlabelled ``mask`` pixels, one 3x3 ring per iteration."""
-    grown = seeds.astype(np.uint16)
+def regrow(seeds: npt.NDArray[Any], mask: Mask, iterations: int) -> npt.NDArray[Any]:
+    """Grow labels into unlabelled ``mask`` pixels, one 3x3 ring per iteration (the largest
+    neighbouring label wins). Returns labels of ``seeds``' dtype."""
+    # OpenCV dilates 8- and 16-bit and float images; labels up to 2**24 are exact in float32.
+    grown = seeds.copy() if seeds.dtype in (np.uint8, np.uint16) else seeds.astype(np.float32)
+    free = mask & (grown == 0)
     for _ in range(iterations):
-        free = mask & (grown == 0)
         if not free.any():
             break
-        dilated = cv2.dilate(grown, KERNEL_3X3)
-        grown = np.where(free, dilated, grown)
-    return grown.astype(np.int32)
+        np.copyto(grown, cv2.dilate(grown, KERNEL_3X3), where=free)
+        free &= grown == 0
+    return grown.astype(seeds.dtype, copy=False)
