@@ -57,7 +57,10 @@ class BackgroundModel(Protocol):
 
     depth: npt.NDArray[np.float32]  # (H, W) background depth [m], NaN where unknown
 
-    def foreground(self, frame: RGBDFrame) -> Mask: ...
+    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
+        """(H, W) foreground of ``frame``; ``height`` is its height above ``depth`` [m] where the
+        caller has computed it already."""
+        ...
 
     def refresh(self, frames: Sequence[RGBDFrame]) -> None: ...
 
@@ -135,9 +138,13 @@ class DepthBackground:
         self._check(frame)
         return self.depth - frame.depth
 
-    def foreground(self, frame: RGBDFrame) -> Mask:
+    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
+        if height is None:
+            height = self.height(frame)
+        else:
+            self._check(frame)
         with np.errstate(invalid="ignore"):
-            mask = self.height(frame) > self.threshold  # NaN compares False
+            mask = height > self.threshold  # NaN compares False
         return _clean(mask, self.params, np.isnan(frame.depth))
 
     def _check(self, frame: RGBDFrame) -> None:
@@ -164,7 +171,7 @@ class RgbGmmBackground:
             for f in frames:
                 self._gmm.apply(f.rgb, learningRate=-1)
 
-    def foreground(self, frame: RGBDFrame) -> Mask:
+    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
         if frame.depth.shape != self.depth.shape:
             raise BackgroundError(f"frame is {frame.depth.shape}, background is {self.depth.shape}")
         labels = self._gmm.apply(frame.rgb, learningRate=0)

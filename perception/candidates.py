@@ -47,6 +47,10 @@ class CandidateParams(StrictParams):
     second_pass_regions: int = Field(
         3, ge=0, description="at most this many regions (the highest first) get the second pass"
     )
+    second_pass_generators: tuple[Generator, ...] = Field(
+        ("pca", "com_rotation"),
+        description="line generators of the second pass (dense skeleton lines added no grasp on 96 piles)",
+    )
     second_pass_com_offsets_px: tuple[float, ...] = Field(
         (0.0, -4.0, 4.0, -8.0, 8.0), min_length=1, description="CoM line offsets in the second pass [px]"
     )
@@ -63,10 +67,12 @@ LINE_GENERATORS: dict[str, Callable[[list[Region], CandidateParams], FrameLines]
 
 
 def second_pass(params: CandidateParams) -> CandidateParams:
-    """The generators' settings for the second pass: steps divided by ``second_pass_density``."""
+    """The generators' settings for the second pass: steps divided by ``second_pass_density``, and
+    only those of ``second_pass_generators`` that are configured at all."""
     k = params.second_pass_density
     return params.model_copy(
         update={
+            "generators": tuple(g for g in params.second_pass_generators if g in params.generators),
             "pca_step_px": params.pca_step_px / k,
             "skeleton_step_px": params.skeleton_step_px / k,
             "com_step_deg": params.com_step_deg / k,

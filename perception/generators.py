@@ -10,6 +10,7 @@ of the generators' time.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -93,6 +94,20 @@ def skeleton(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
     return np.asarray(ridge[1:-1, 1:-1], dtype=bool)
 
 
+@functools.cache
+def _disk(radius_px: float) -> tuple[IntArray, IntArray, FloatArray]:
+    """Pixel offsets (du, dv), each (D,), within ``radius_px`` of a pixel, itself included, and
+    their monomials (D, 5): du, dv, du^2, dv^2, du dv."""
+    reach = int(radius_px)
+    dv, du = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    inside = du**2 + dv**2 <= radius_px**2
+    du, dv = du[inside], dv[inside]
+    monomials = np.column_stack([du, dv, du * du, dv * dv, du * dv]).astype(np.float64)
+    for shared in (du, dv, monomials):  # cached: every caller gets these same arrays
+        shared.flags.writeable = False
+    return du, dv, monomials
+
+
 def skeleton_lines(regions: list[Region], step_px: float, radius_px: float) -> FrameLines:
     """Grasps orthogonal to the local skeleton orientation (thesis eqs. 2.2-2.8).
 
@@ -119,17 +134,15 @@ def skeleton_lines(regions: list[Region], step_px: float, radius_px: float) -> F
     x0, y0 = int(u.min()) - reach, int(v.min()) - reach
     image = np.full((int(v.max()) - y0 + reach + 1, int(u.max()) - x0 + reach + 1), -1, np.intp)
     image[v - y0, u - x0] = owner
-    dv, du = np.mgrid[-reach : reach + 1, -reach : reach + 1]
-    disk = du**2 + dv**2 <= radius_px**2
-    offsets = np.column_stack([du[disk], dv[disk]]).astype(np.float64)  # (D, 2)
-    near = image[(cv - y0)[:, None] + dv[disk], (cu - x0)[:, None] + du[disk]] == c_owner[:, None]  # (K, D)
-    weight = near.astype(np.float64)
-    count = weight.sum(axis=1)
-    mean = weight @ offsets / np.maximum(count, 1.0)[:, None]
-    centred = (offsets[None, :, :] - mean[:, None, :]) * weight[:, :, None]  # (K, D, 2)
-    sxx = (centred[:, :, 0] ** 2).sum(axis=1)
-    syy = (centred[:, :, 1] ** 2).sum(axis=1)
-    sxy = (centred[:, :, 0] * centred[:, :, 1]).sum(axis=1)
+    du, dv, monomials = _disk(radius_px)
+    near = image[(cv - y0)[:, None] + dv, (cu - x0)[:, None] + du] == c_owner[:, None]  # (K, D)
+    # Second moments of each centre's neighbours from their sums: one (K, D) x (D, 5) product.
+    sums = near.astype(np.float64) @ monomials
+    count = near.sum(axis=1)
+    mean_u, mean_v = sums[:, 0] / count, sums[:, 1] / count
+    sxx = sums[:, 2] - count * mean_u**2
+    syy = sums[:, 3] - count * mean_v**2
+    sxy = sums[:, 4] - count * mean_u * mean_v
     theta = 0.5 * np.arctan2(2 * sxy, sxx - syy) + np.pi / 2
     across = np.array([r.angle for r in regions])[c_owner] + np.pi / 2  # isolated pixel: across the body
     theta = np.where(count >= 2, theta, across)

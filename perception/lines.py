@@ -70,8 +70,8 @@ class NormalField:
     def at(self, pts: FloatArray) -> FloatArray:
         """Normals (N, 2) at image points (N, 2)."""
         h, w = self.smooth.shape
-        u = np.clip(np.rint(pts[:, 0] - self.origin[0]).astype(np.intp), 1, w - 2)
-        v = np.clip(np.rint(pts[:, 1] - self.origin[1]).astype(np.intp), 1, h - 2)
+        u = np.minimum(np.maximum(np.rint(pts[:, 0] - self.origin[0]).astype(np.intp), 1), w - 2)
+        v = np.minimum(np.maximum(np.rint(pts[:, 1] - self.origin[1]).astype(np.intp), 1), h - 2)
         s = self.smooth
         gx = np.zeros(len(pts))
         gy = np.zeros(len(pts))
@@ -111,10 +111,51 @@ def sample_uv(
     u = np.rint(u_px).astype(np.intp)
     v = np.rint(v_px).astype(np.intp)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    # Clamp, read everything in one gather, then overwrite what fell outside.
-    values = image[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    # Clamp (ufuncs in place: np.clip's Python wrapper costs more than the work here), read
+    # everything in one gather, then overwrite what fell outside.
+    values = image[
+        np.minimum(np.maximum(v, 0, out=v), h - 1, out=v), np.minimum(np.maximum(u, 0, out=u), w - 1, out=u)
+    ]
     values[~inside] = outside
     return values, inside
+
+
+@dataclass(frozen=True)
+class LabelReader:
+    """Nearest-pixel reads of a label image for points known to lie within a box around it.
+
+    Points off the image read 0 (no region). When the box lies inside the image the image is
+    read in place; otherwise once from a zero-padded copy. Either way a read is one flat gather
+    with no bounds checks: sampling every line of a frame pixel by pixel is the generators'
+    largest array operation.
+    """
+
+    flat: npt.NDArray[np.int32]
+    origin: tuple[int, int]  # (u, v) of the flat image's first pixel
+    width: int
+
+    @staticmethod
+    def around(labels: npt.NDArray[np.int32], lo: FloatArray, hi: FloatArray) -> LabelReader:
+        """A reader for points (u, v) with ``lo`` <= point <= ``hi`` (each (2,) [px])."""
+        h, w = labels.shape
+        x0, y0 = int(np.floor(lo[0])) - 1, int(np.floor(lo[1])) - 1  # a pixel for rounding
+        x1, y1 = int(np.ceil(hi[0])) + 2, int(np.ceil(hi[1])) + 2
+        if x0 >= 0 and y0 >= 0 and x1 <= w and y1 <= h:
+            return LabelReader(labels.ravel(), (0, 0), w)
+        padded = np.zeros((y1 - y0, x1 - x0), labels.dtype)
+        sx0, sy0, sx1, sy1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+        if sx0 < sx1 and sy0 < sy1:
+            padded[sy0 - y0 : sy1 - y0, sx0 - x0 : sx1 - x0] = labels[sy0:sy1, sx0:sx1]
+        return LabelReader(padded.ravel(), (x0, y0), x1 - x0)
+
+    def read(self, u_px: FloatArray, v_px: FloatArray) -> npt.NDArray[np.int32]:
+        """Labels at (``u_px``, ``v_px``), arrays of one shape [px]."""
+        index = np.rint(v_px).astype(np.intp)
+        index -= self.origin[1]
+        index *= self.width
+        index += np.rint(u_px).astype(np.intp)
+        index -= self.origin[0]
+        return self.flat[index]
 
 
 _ALONG, _ACROSS = np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5))
@@ -165,12 +206,17 @@ def grasps_from_lines(
         return []
     reach = int(lines.half_opening.max())
     t = np.arange(-reach, reach + 1, dtype=np.float64)
+    # Every point read below lies within this of a line's centre: the line's half length, or a
+    # finger's face (at most half a pixel and the margin beyond the line's end) plus its
+    # thickness and half its width.
+    extent = reach + 0.5 + float((lines.margin + lines.finger_thickness + lines.finger_width / 2).max())
+    reader = LabelReader.around(
+        labels, lines.centres.min(axis=0) - extent, lines.centres.max(axis=0) + extent
+    )
     # Every line sampled pixel by pixel along its closing direction: (N, L) label values.
-    values, _ = sample_uv(
-        labels,
+    values = reader.read(
         lines.centres[:, :1] + t * lines.dirs[:, :1],
         lines.centres[:, 1:] + t * lines.dirs[:, 1:],
-        0,
     )
     within = np.abs(t)[None, :] <= lines.half_opening[:, None]
     own = (values == lines.labels[:, None]) & within
@@ -188,7 +234,7 @@ def grasps_from_lines(
     inner = (last - first) / 2.0 + 0.5 + lines.margin[idx]  # half the trimmed opening
     mid = (entry + exit_) / 2.0
     u, v = finger_samples(mid, dirs, inner, lines.finger_thickness[idx], lines.finger_width[idx])
-    hit, _ = sample_uv(labels, u, v, 0)
+    hit = reader.read(u, v)
     own_label = lines.labels[idx][:, None, None]
     in_the_way = top_depth[hit] < top_depth[own_label] + clearance_m  # label 0 is +inf: free
     clear = ~((hit != own_label) & in_the_way).reshape(len(idx), -1).any(axis=1)

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import cv2
 import numpy as np
@@ -65,12 +66,22 @@ def hull_patches(region: Region) -> list[tuple[float, float]]:
     cv2.fillConvexPoly(hull_mask, (region.hull - np.array([x - pad, y - pad])).astype(np.int32), 1)
     eroded = np.asarray(cv2.erode(hull_mask, KERNEL), dtype=bool)
     padded = cv2.copyMakeBorder(region.mask.view(np.uint8), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
-    patches = (eroded & (padded == 0)).astype(np.uint8)
-    count, _, stats, centroids = cv2.connectedComponentsWithStats(patches, connectivity=8)
+    patches = (eroded & (padded == 0)).view(np.uint8)
+    # Labels alone, then areas and centroids from the patch pixels: OpenCV's statistics cost
+    # several times the labelling on these small images.
+    count, labels = cv2.connectedComponents(patches, connectivity=8)
+    if count == 1:
+        return []
+    uv = cv2.findNonZero(patches).reshape(-1, 2)  # (N, 2) [px]; NumPy's nonzero is slower here
+    us, vs = uv[:, 0], uv[:, 1]
+    owner = labels[vs, us]
+    area = np.bincount(owner, minlength=count)
+    sum_u = np.bincount(owner, weights=us, minlength=count)
+    sum_v = np.bincount(owner, weights=vs, minlength=count)
     return [
-        (float(centroids[i][0]) + x - pad, float(centroids[i][1]) + y - pad)
+        (float(sum_u[i] / area[i]) + x - pad, float(sum_v[i] / area[i]) + y - pad)
         for i in range(1, count)
-        if stats[i][cv2.CC_STAT_AREA] >= MIN_PATCH_PX
+        if area[i] >= MIN_PATCH_PX
     ]
 
 
@@ -79,23 +90,12 @@ def mip_grasps(region: Region, finger_width_px: float) -> tuple[list[GraspRect],
     box = _box(region)
     if is_rectangular(region, box):
         return [rectangle_grasp(region, finger_width_px, box)], True
-    centroids = hull_patches(region)
     out = []
-    for a, b in itertools.combinations(centroids, 2):
-        pa, pb = np.asarray(a), np.asarray(b)
-        d = pb - pa
-        dist = float(np.linalg.norm(d))
+    for (ua, va), (ub, vb) in itertools.combinations(hull_patches(region), 2):
+        dist = math.hypot(ub - ua, vb - va)
         if dist < 1.0:
             continue
-        centre = (pa + pb) / 2.0
-        out.append(
-            GraspRect(
-                (float(centre[0]), float(centre[1])),
-                float(np.arctan2(d[1], d[0]) % np.pi),
-                dist,
-                finger_width_px,
-                "mip",
-                region.label,
-            )
-        )
+        angle = math.atan2(vb - va, ub - ua) % math.pi
+        centre = ((ua + ub) / 2.0, (va + vb) / 2.0)
+        out.append(GraspRect(centre, angle, dist, finger_width_px, "mip", region.label))
     return out, False

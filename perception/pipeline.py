@@ -19,13 +19,13 @@ from pydantic import Field
 
 from drivers.base import RGBDFrame
 from drivers.params import StrictParams
-from perception.background import BackgroundModel, BackgroundParams
+from perception.background import BackgroundError, BackgroundModel, BackgroundParams
 from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
 from perception.geometry import grasp_poses
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
-from perception.segmentation import SegmentationParams, edge_cut
+from perception.segmentation import SegmentationParams, edge_cut, foreground_box
 from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
 from perception.validation import validate
 
@@ -103,8 +103,10 @@ class GraspDetector:
         depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
         if not np.isfinite(depth).any():
             return Detection([], [], [], "no valid depth in the frame", timings)
-        height = self.background.depth - depth
-        mask = self.background.foreground(frame)
+        if depth.shape != self.background.depth.shape:
+            raise BackgroundError(f"frame is {depth.shape}, background is {self.background.depth.shape}")
+        height = self.background.depth - depth  # (H, W) [m], NaN where either is unknown
+        mask = self.background.foreground(frame, height)
         if self.roi is not None:
             mask &= self.roi
         fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
@@ -118,9 +120,10 @@ class GraspDetector:
             )
         lap("background")
         seg = self.params.segmentation
-        cut = edge_cut(mask, depth, frame.rgb, seg)
+        box = foreground_box(mask)
+        cut = edge_cut(mask, depth, frame.rgb, seg, box)
         regions, labels = find_regions(
-            mask, height, depth, self.params.background.min_region_px, cut, seg.regrow_px
+            mask, height, depth, self.params.background.min_region_px, cut, seg.regrow_px, box
         )
         lap("regions")
         if not regions:

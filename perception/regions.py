@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from perception.segmentation import regrow
+from perception.segmentation import Box, foreground_box, regrow
 from perception.types import Region
 
 HEIGHT_PERCENTILE = 90.0  # robust top of a region: ignores noise spikes and edge pixels
@@ -52,6 +52,7 @@ def find_regions(
     min_area: int,
     cut: npt.NDArray[np.bool_] | None = None,
     regrow_px: int = 0,
+    box: Box | None = None,
 ) -> tuple[list[Region], npt.NDArray[np.int32]]:
     """Label ``mask`` (H, W) into regions; returns them and the (H, W) label image (0 = none).
 
@@ -63,17 +64,19 @@ def find_regions(
         cut: Foreground pixels on edges between objects (:func:`perception.segmentation.edge_cut`);
             the mask is labelled without them, then they are grown back ``regrow_px`` into
             the labels around them.
+        box: ``mask``'s bounding box (:func:`perception.segmentation.foreground_box`), where
+            the caller has it.
 
     Pixels a region encloses belong to it (an upright mug's rim encloses its interior and its
     steep walls, which give no depth) when a hole covers at least ``MIN_HOLE_PX``; heights come
     from the region's own foreground pixels only.
     """
     labels: npt.NDArray[np.int32] = np.zeros(mask.shape, dtype=np.int32)
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
+    box = box or foreground_box(mask)
+    if box is None:
         return [], labels
     # Labelling only the foreground's bounding box is several times faster than the whole frame.
-    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    x0, y0, x1, y1 = box[0], box[1], box[0] + box[2], box[1] + box[3]
     fg = mask[y0:y1, x0:x1]
     seeds = fg if cut is None else fg & ~cut[y0:y1, x0:x1]
     # Labels without OpenCV's statistics (those cost six times the labelling itself): areas
@@ -95,21 +98,21 @@ def find_regions(
         finite_d = region_depth[np.isfinite(region_depth)]
         if finite_h.size == 0 or finite_d.size == 0:
             continue
-        crop_u8 = crop.astype(np.uint8)
+        crop_u8 = crop.view(np.uint8)
         # Two levels: outer contours and the holes inside them (hierarchy[..., 3] >= 0: a parent).
         found, hierarchy = cv2.findContours(crop_u8, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-        links = hierarchy[0]
-        contours = [c for c, link in zip(found, links, strict=True) if link[3] < 0]
-        if any(
-            link[3] >= 0 and cv2.contourArea(c) >= MIN_HOLE_PX for c, link in zip(found, links, strict=True)
-        ):
+        parent = hierarchy[0][:, 3]
+        contours = [found[i] for i in np.flatnonzero(parent < 0)]
+        if any(cv2.contourArea(found[i]) >= MIN_HOLE_PX for i in np.flatnonzero(parent >= 0)):
             filled = np.zeros_like(crop_u8)
             cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
             unclaimed = window[wy : wy + h, wx : wx + w] == 0  # no other region's
             crop = crop | (filled.view(bool) & unclaimed)
             crop_u8 = crop.view(np.uint8)
-        contour = max(contours, key=len).reshape(-1, 2) + np.array([x, y])
-        hull = cv2.convexHull(contour.astype(np.int32)).reshape(-1, 2)
+        outline = max(contours, key=len)  # (N, 1, 2) int32, crop coordinates
+        corner = np.array([x, y], np.int32)
+        contour = outline.reshape(-1, 2) + corner
+        hull = cv2.convexHull(outline).reshape(-1, 2) + corner
         labels[y : y + h, x : x + w][crop] = label
         moments = cv2.moments(crop_u8, binaryImage=True)
         area = int(moments["m00"])
@@ -118,8 +121,8 @@ def find_regions(
                 label=label,
                 bbox=(x, y, w, h),
                 mask=crop,
-                contour=contour.astype(np.int32),
-                hull=hull.astype(np.int32),
+                contour=contour,
+                hull=hull,
                 area=area,
                 centroid=(x + moments["m10"] / area, y + moments["m01"] / area),
                 angle=_moments_angle(moments),

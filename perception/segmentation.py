@@ -61,22 +61,36 @@ def _max_channel(image: npt.NDArray[Any]) -> npt.NDArray[Any]:
     return np.asarray(cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2]))
 
 
+Box = tuple[int, int, int, int]  # (x, y, w, h) [px]
+
+
+def foreground_box(mask: Mask) -> Box | None:
+    """Bounding box of ``mask``'s pixels; None when it has none."""
+    x, y, w, h = cv2.boundingRect(np.ascontiguousarray(mask).view(np.uint8))
+    return None if w == 0 else (x, y, w, h)
+
+
 def edge_cut(
-    mask: Mask, depth: npt.NDArray[np.float32], rgb: npt.NDArray[np.uint8], params: SegmentationParams
+    mask: Mask,
+    depth: npt.NDArray[np.float32],
+    rgb: npt.NDArray[np.uint8],
+    params: SegmentationParams,
+    box: Box | None = None,
 ) -> Mask | None:
     """Foreground pixels on a depth or colour step; None when both cuts are off or ``mask`` is empty.
 
     Only the foreground's bounding box (padded by a pixel) is filtered, which keeps the cost in
-    proportion to what the bin holds rather than to the frame.
+    proportion to what the bin holds rather than to the frame. ``box`` is that bounding box
+    (:func:`foreground_box`) where the caller has it.
     """
     if params.depth_step_m <= 0 and params.chroma_step <= 0:
         return None
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
+    box = box or foreground_box(mask)
+    if box is None:
         return None
     h, w = mask.shape
-    y0, y1 = max(rows[0] - 1, 0), min(rows[-1] + 2, h)
-    x0, x1 = max(cols[0] - 1, 0), min(cols[-1] + 2, w)
+    y0, y1 = max(box[1] - 1, 0), min(box[1] + box[3] + 1, h)
+    x0, x1 = max(box[0] - 1, 0), min(box[0] + box[2] + 1, w)
     win = (slice(y0, y1), slice(x0, x1))
     edges = np.zeros((y1 - y0, x1 - x0), dtype=bool)
     if params.depth_step_m > 0:
