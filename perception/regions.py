@@ -81,7 +81,8 @@ def find_regions(
     seeds = fg if cut is None else fg & ~cut[y0:y1, x0:x1]
     # Labels without OpenCV's statistics (those cost six times the labelling itself): areas
     # from one bincount, each kept region's box from its own pixels below.
-    count, seed_labels = cv2.connectedComponents(seeds.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    count, found = cv2.connectedComponents(seeds.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    seed_labels = np.asarray(found, dtype=np.int32)
     areas = np.bincount(seed_labels.ravel(), minlength=count)
     kept = [label for label in range(1, count) if areas[label] >= min_area]
     window = _drop_labels(seed_labels, count, kept)
