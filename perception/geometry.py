@@ -77,10 +77,9 @@ def grasp_poses(
     if not rects:
         return []
     centres = np.array([r.center for r in rects])  # (N, 2)
-    half = (
-        np.array([[np.cos(r.angle), np.sin(r.angle)] for r in rects])
-        * np.array([r.opening / 2 for r in rects])[:, None]
-    )
+    angles = np.array([r.angle for r in rects])
+    half_opening = np.array([r.opening / 2 for r in rects])
+    half = np.column_stack([np.cos(angles), np.sin(angles)]) * half_opening[:, None]
     uv = np.stack([centres, centres - half, centres + half], axis=1)  # (N, 3, 2)
     z = np.repeat(np.asarray(top_depth, dtype=float)[:, None], 3, axis=1)
     pts = transform_points(T_world_camera, deproject(uv, z, K))  # (N, 3, 3)
@@ -90,16 +89,16 @@ def grasp_poses(
     position = pts[:, 0] - np.outer(approach_depth, [0.0, 0.0, 1.0])
     opening = np.linalg.norm(closing[:, :2], axis=1)
     return [
-        GraspPose(
-            position[i],
-            float(yaw[i]),
-            float(opening[i]),
-            float(approach_depth[i]),
-            float(object_height[i]),
-            r.score,
-            r,
+        GraspPose(p, w, o, a, h, r.score, r)
+        for p, w, o, a, h, r in zip(
+            position,
+            yaw.tolist(),
+            opening.tolist(),
+            np.asarray(approach_depth, dtype=float).tolist(),
+            np.asarray(object_height, dtype=float).tolist(),
+            rects,
+            strict=True,
         )
-        for i, r in enumerate(rects)
     ]
 
 

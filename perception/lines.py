@@ -53,7 +53,11 @@ class LineBatch:
     finger_thickness: FloatArray
 
 
-SOBEL_TAPS = ((-1, 1.0), (0, 2.0), (1, 1.0))  # 3x3 Sobel: (offset across the derivative, weight)
+# 3x3 Sobel kernels, one column each for d/du and d/dv, rows in the order of a 3x3
+# neighbourhood read row by row (dv = -1, 0, 1; du = -1, 0, 1 within each).
+SOBEL_UV = np.array(
+    [[-1, -1], [0, -2], [1, -1], [-2, 0], [0, 0], [2, 0], [-1, 1], [0, 2], [1, 1]], dtype=np.float64
+)
 
 
 @dataclass(frozen=True)
@@ -72,14 +76,11 @@ class NormalField:
         h, w = self.smooth.shape
         u = np.minimum(np.maximum(np.rint(pts[:, 0] - self.origin[0]).astype(np.intp), 1), w - 2)
         v = np.minimum(np.maximum(np.rint(pts[:, 1] - self.origin[1]).astype(np.intp), 1), h - 2)
-        s = self.smooth
-        gx = np.zeros(len(pts))
-        gy = np.zeros(len(pts))
-        for offset, weight in SOBEL_TAPS:
-            gx += weight * (s[v + offset, u + 1] - s[v + offset, u - 1])
-            gy += weight * (s[v + 1, u + offset] - s[v - 1, u + offset])
-        norm = np.hypot(gx, gy) + 1e-6
-        return np.stack([-gx / norm, -gy / norm], axis=1)  # the gradient points into the object
+        neighbours = (np.arange(-1, 2)[:, None] * w + np.arange(-1, 2)[None, :]).ravel()  # (9,)
+        patch = self.smooth.ravel()[(v * w + u)[:, None] + neighbours]  # (N, 9): one gather
+        gradient = patch @ SOBEL_UV  # (N, 2)
+        norm = np.hypot(gradient[:, 0], gradient[:, 1]) + 1e-6
+        return -gradient / norm[:, None]  # the gradient points into the object
 
 
 def normal_field(
@@ -149,13 +150,12 @@ class LabelReader:
         return LabelReader(padded.ravel(), (x0, y0), x1 - x0)
 
     def read(self, u_px: FloatArray, v_px: FloatArray) -> npt.NDArray[np.int32]:
-        """Labels at (``u_px``, ``v_px``), arrays of one shape [px]."""
-        index = np.rint(v_px).astype(np.intp)
-        index -= self.origin[1]
-        index *= self.width
-        index += np.rint(u_px).astype(np.intp)
-        index -= self.origin[0]
-        return self.flat[index]
+        """Labels at (``u_px``, ``v_px``), arrays of one shape [px]; both are overwritten."""
+        row = np.rint(v_px, out=v_px)
+        row *= self.width
+        row += np.rint(u_px, out=u_px)
+        row -= self.origin[1] * self.width + self.origin[0]  # pixel indices: exact in float64
+        return self.flat[row.astype(np.intp)]
 
 
 _ALONG, _ACROSS = np.meshgrid(np.linspace(0.0, 1.0, 3), np.linspace(-0.5, 0.5, 5))
@@ -178,14 +178,21 @@ def finger_samples(
     temporaries for the thousand-odd candidates of a cluttered frame.
     """
     n = len(centres)
-    along = np.broadcast_to(np.asarray(thickness_px, dtype=float), (n,))[:, None] * FOOTPRINT_ALONG
-    across = np.broadcast_to(np.asarray(width_px, dtype=float), (n,))[:, None] * FOOTPRINT_ACROSS
+    # (N, S) for per-candidate sizes, (S,) for scalars; both broadcast against (N, 1) below.
+    along = np.asarray(thickness_px, dtype=float)[..., None] * FOOTPRINT_ALONG
+    across = np.asarray(width_px, dtype=float)[..., None] * FOOTPRINT_ACROSS
     outward = half_open[:, None] + along  # (N, S): distance from the centre along the closing line
     dx, dy = dirs[:, :1], dirs[:, 1:]
     base_u = centres[:, :1] - across * dy  # across the line: perp = (-dy, dx)
     base_v = centres[:, 1:] + across * dx
     du, dv = outward * dx, outward * dy
-    return np.stack([base_u - du, base_u + du], axis=1), np.stack([base_v - dv, base_v + dv], axis=1)
+    u = np.empty((n, 2, len(FOOTPRINT_ALONG)))
+    v = np.empty_like(u)
+    np.subtract(base_u, du, out=u[:, 0])
+    np.add(base_u, du, out=u[:, 1])
+    np.subtract(base_v, dv, out=v[:, 0])
+    np.add(base_v, dv, out=v[:, 1])
+    return u, v
 
 
 def grasps_from_lines(

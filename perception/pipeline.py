@@ -101,8 +101,6 @@ class GraspDetector:
             t0 = now
 
         depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
-        if not np.isfinite(depth).any():
-            return Detection([], [], [], "no valid depth in the frame", timings)
         if depth.shape != self.background.depth.shape:
             raise BackgroundError(f"frame is {depth.shape}, background is {self.background.depth.shape}")
         height = self.background.depth - depth  # (H, W) [m], NaN where either is unknown
@@ -127,7 +125,8 @@ class GraspDetector:
         )
         lap("regions")
         if not regions:
-            return Detection([], [], [], "no object regions", timings)
+            reason = "no object regions" if np.isfinite(depth).any() else "no valid depth in the frame"
+            return Detection([], [], [], reason, timings)
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
         gripper, candidates = self.params.gripper, self.params.candidates
@@ -158,16 +157,8 @@ class GraspDetector:
         lap("scoring")
         ranked = [valid[i] for i in order]
         rects = [
-            GraspRect(
-                v.rect.center,
-                v.rect.angle,
-                v.rect.opening,
-                v.rect.finger_width,
-                v.rect.source,
-                v.rect.region,
-                float(scores[i]),
-            )
-            for v, i in zip(ranked, order, strict=True)
+            GraspRect(r.center, r.angle, r.opening, r.finger_width, r.source, r.region, score)
+            for r, score in zip((v.rect for v in ranked), scores[order].tolist(), strict=True)
         ]
         poses = grasp_poses(
             rects,

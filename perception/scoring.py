@@ -41,17 +41,13 @@ def heuristic_scores(rects: list[GraspRect], regions: dict[int, Region]) -> Floa
     """The thesis's grasp score for each rect, in [0, 1]."""
     if not rects:
         return np.zeros(0)
-    out = np.empty(len(rects))
-    for i, rect in enumerate(rects):
-        region = regions[rect.region]
-        d_max = max(max(region.bbox[2], region.bbox[3]) / 2.0, 1.0)
-        d_com = float(np.hypot(rect.center[0] - region.centroid[0], rect.center[1] - region.centroid[1]))
-        s_dist = max(0.0, (d_max - d_com) / d_max)
-        diff = np.rad2deg(region.angle - rect.angle) % 90.0
-        gap = min(diff, 90.0 - diff)
-        s_angle = (45.0 - gap) / 45.0
-        out[i] = (s_dist + s_angle) / 2.0
-    return out
+    own = [regions[r.region] for r in rects]
+    d_max = np.maximum(np.array([max(g.bbox[2], g.bbox[3]) for g in own]) / 2.0, 1.0)
+    offset = np.array([r.center for r in rects]) - np.array([g.centroid for g in own])  # (N, 2) [px]
+    s_dist = np.maximum(0.0, (d_max - np.hypot(offset[:, 0], offset[:, 1])) / d_max)
+    diff = np.rad2deg(np.array([g.angle for g in own]) - np.array([r.angle for r in rects])) % 90.0
+    s_angle = (45.0 - np.minimum(diff, 90.0 - diff)) / 45.0
+    return np.asarray((s_dist + s_angle) / 2.0, dtype=np.float64)
 
 
 class HeuristicScorer:

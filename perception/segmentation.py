@@ -57,8 +57,9 @@ def chromaticity(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
 
 
 def _max_channel(image: npt.NDArray[Any]) -> npt.NDArray[Any]:
-    """Per-pixel maximum over the three channels."""
-    return np.asarray(cv2.max(cv2.max(image[:, :, 0], image[:, :, 1]), image[:, :, 2]))
+    """Per-pixel maximum over the three channels (split first: OpenCV copies strided channel views)."""
+    first, second, third = cv2.split(image)
+    return np.asarray(cv2.max(cv2.max(first, second), third))
 
 
 Box = tuple[int, int, int, int]  # (x, y, w, h) [px]

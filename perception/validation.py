@@ -49,7 +49,8 @@ def validate(
     if not rects:
         return [], []
     centres = np.array([r.center for r in rects])
-    dirs = np.array([[np.cos(r.angle), np.sin(r.angle)] for r in rects])
+    angles = np.array([r.angle for r in rects])
+    dirs = np.column_stack([np.cos(angles), np.sin(angles)])
     half = np.array([r.opening / 2 for r in rects])
     region_list = [regions[r.region] for r in rects]
     top_depth = np.array([g.top_depth for g in region_list])
