@@ -65,15 +65,13 @@ def validate(
     valid_fraction = np.isfinite(d).mean(axis=2)  # (N, 2)
     # Depth-aware clearance in absolute depth: how far below the object's top the highest surface
     # under either finger lies. Neighbours, stacked objects and bin walls all count (the walls
-    # are background, so a height-above-background test would miss them).
-    with np.errstate(invalid="ignore"):
-        finger_surface = np.where(np.isfinite(d), d, np.inf).min(axis=2).min(axis=1)  # (N,) [m]
+    # are background, so a height-above-background test would miss them). fmin skips NaN; a
+    # candidate with no reading under either finger gets +inf (it fails on valid depth anyway).
+    finger_surface = np.fmin.reduce(d.reshape(len(d), -1), axis=1, initial=np.inf)  # (N,) [m]
     clearance = np.minimum(finger_surface - top_depth, obj_height)
     # TCP depth below the object's top; the fingertips go tcp_to_tip further down.
-    approach = np.clip(
-        np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M) - gripper.tcp_to_tip_m,
-        MIN_APPROACH_M,
-        None,
+    approach = np.maximum(
+        np.minimum(gripper.finger_depth_m, clearance - FLOOR_MARGIN_M) - gripper.tcp_to_tip_m, MIN_APPROACH_M
     )
     # Reductions for all candidates at once; the loop below only reads plain Python values.
     in_image: list[bool] = np.asarray(inside.all(axis=(1, 2))).tolist()
