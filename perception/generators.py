@@ -21,6 +21,7 @@ from perception.types import Region
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
+KERNEL_3X3 = np.ones((3, 3), np.uint8)
 CELL_KEY = 1_000_003  # > any pixel coordinate: (region, cell u, cell v) packed into one int64
 
 
@@ -82,16 +83,24 @@ def pca_lines(regions: list[Region], step_px: float) -> FrameLines:
     return FrameLines(centres, closing.reshape(-1, 2)[group], group // 2)
 
 
-def skeleton(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-    """Medial ridge of a binary mask: pixels whose distance to the background is a local maximum.
+def skeleton_points(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int32]:
+    """Medial ridge of a binary mask: pixels whose distance to the background is a local maximum,
+    as (u, v) [px] in ``mask``'s coordinates, (P, 2), row by row.
 
     Like the thesis's thinning skeleton it runs midway between the contours; it need not be
-    connected, since only its points and their local orientation are used.
+    connected, since only its points and their local orientation are used. OpenCV throughout
+    (compares and findNonZero): NumPy's boolean ops and nonzero cost twice as much on these
+    small crops.
     """
     padded = cv2.copyMakeBorder(mask.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
-    ridge = (dist >= cv2.dilate(dist, np.ones((3, 3), np.uint8))) & (dist >= 1.0)
-    return np.asarray(ridge[1:-1, 1:-1], dtype=bool)
+    ridge = cv2.bitwise_and(
+        cv2.compare(dist, cv2.dilate(dist, KERNEL_3X3), cv2.CMP_GE), cv2.compare(dist, 1.0, cv2.CMP_GE)
+    )
+    points = cv2.findNonZero(ridge)
+    if points is None:
+        return np.zeros((0, 2), np.int32)
+    return np.asarray(points, dtype=np.int32).reshape(-1, 2) - 1  # the border pixel is never a ridge
 
 
 @functools.cache
@@ -115,15 +124,12 @@ def skeleton_lines(regions: list[Region], step_px: float, radius_px: float) -> F
     the major axis of its region's skeleton pixels within ``radius_px``, read from a label image
     of every region's skeleton around each centre (a fixed disk, whatever the skeleton's size).
     """
-    us, vs, owners = [], [], []
-    for i, region in enumerate(regions):
-        v, u = np.nonzero(skeleton(region.mask))
-        us.append(u + region.bbox[0])
-        vs.append(v + region.bbox[1])
-        owners.append(np.full(len(u), i, np.intp))
-    if not regions or not sum(len(u) for u in us):
+    ridges = [skeleton_points(region.mask) + np.array(region.bbox[:2], np.int32) for region in regions]
+    if not regions or not sum(len(r) for r in ridges):
         return FrameLines.empty()
-    u, v, owner = np.concatenate(us), np.concatenate(vs), np.concatenate(owners)
+    uv = np.concatenate(ridges).astype(np.intp)
+    u, v = uv[:, 0], uv[:, 1]
+    owner = np.repeat(np.arange(len(regions)), [len(r) for r in ridges])
     cell_u, cell_v = (np.floor(w / step_px).astype(np.int64) for w in (u, v))
     _, first = np.unique((owner * CELL_KEY + cell_u) * CELL_KEY + cell_v, return_index=True)
     first.sort()  # one region's centres together, in the skeleton's scan order
