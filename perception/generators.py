@@ -22,6 +22,7 @@ from perception.types import Region
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
 KERNEL_3X3 = np.ones((3, 3), np.uint8)
+ONE = np.array([1.0])  # a scalar to OpenCV: the ridge starts one pixel inside the mask
 CELL_KEY = 1_000_003  # > any pixel coordinate: (region, cell u, cell v) packed into one int64
 
 
@@ -95,7 +96,7 @@ def skeleton_points(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.int32]:
     padded = cv2.copyMakeBorder(mask.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     dist = cv2.distanceTransform(padded, cv2.DIST_L2, 3)
     ridge = cv2.bitwise_and(
-        cv2.compare(dist, cv2.dilate(dist, KERNEL_3X3), cv2.CMP_GE), cv2.compare(dist, 1.0, cv2.CMP_GE)
+        cv2.compare(dist, cv2.dilate(dist, KERNEL_3X3), cv2.CMP_GE), cv2.compare(dist, ONE, cv2.CMP_GE)
     )
     points = cv2.findNonZero(ridge)
     if points is None:
