@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 import numpy.typing as npt
@@ -33,16 +35,24 @@ def _quantile(values: npt.NDArray[np.float32], q: float) -> float:
     return float(np.partition(values, k)[k])
 
 
-def _drop_labels(window: npt.NDArray[np.int32], count: int, kept: list[int]) -> npt.NDArray[np.generic]:
-    """``window`` with every label not in ``kept`` set to 0: uint8 through a lookup table when
-    there are at most 256 labels (the usual frame), else int32."""
+def _keep_large(
+    seed_labels: npt.NDArray[np.int32], count: int, min_area: int
+) -> tuple[list[int], npt.NDArray[Any]]:
+    """The labels with at least ``min_area`` pixels, and the label image with every other label
+    set to 0: in bytes when there are at most 256 labels (the usual frame; areas from a
+    histogram, the rest through a lookup table), else in int32."""
     if count <= 256:
+        small = seed_labels.astype(np.uint8)
+        areas = cv2.calcHist([small], [0], None, [256], [0, 256]).ravel()
+        kept = [label for label in range(1, count) if areas[label] >= min_area]
         table = np.zeros(256, np.uint8)
         table[kept] = kept
-        return np.asarray(cv2.LUT(window.astype(np.uint8), table))
+        return kept, np.asarray(cv2.LUT(small, table))
+    wide_areas = np.bincount(seed_labels.ravel(), minlength=count)
+    kept = [label for label in range(1, count) if wide_areas[label] >= min_area]
     wide = np.zeros(count, np.int32)
     wide[kept] = kept
-    return wide[window]
+    return kept, wide[seed_labels]
 
 
 def find_regions(
@@ -80,12 +90,9 @@ def find_regions(
     fg = mask[y0:y1, x0:x1]
     seeds = fg if cut is None else fg & ~cut[y0:y1, x0:x1]
     # Labels without OpenCV's statistics (those cost six times the labelling itself): areas
-    # from one bincount, each kept region's box from its own pixels below.
+    # from a histogram, each kept region's box from its own pixels below.
     count, found = cv2.connectedComponents(seeds.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
-    seed_labels = np.asarray(found, dtype=np.int32)
-    areas = np.bincount(seed_labels.ravel(), minlength=count)
-    kept = [label for label in range(1, count) if areas[label] >= min_area]
-    window = _drop_labels(seed_labels, count, kept)
+    kept, window = _keep_large(np.asarray(found, dtype=np.int32), count, min_area)
     if cut is not None and regrow_px:
         window = regrow(window, fg, regrow_px)
     regions: list[Region] = []

@@ -9,7 +9,7 @@ from perception.background import DepthBackground
 from perception.candidates import CandidateParams, frame_candidates
 from perception.gripper import GripperGeometry
 from perception.regions import find_regions
-from perception.segmentation import SegmentationParams, edge_cut
+from perception.segmentation import SegmentationParams, edge_cut, regrow
 from tests.perception.synthetic import FLOOR, T_DOWN, K, disk_mask, floor, frame, rect_mask, with_shape
 
 LEFT = rect_mask((280, 240), (40, 40), 0.0)  # columns 260..299
@@ -90,3 +90,29 @@ def test_a_lower_neighbour_beside_a_finger_is_left_to_the_depth_check() -> None:
             r for r in rects if r.region == own.label and abs(np.sin(r.angle)) < 0.1
         ]  # closing along u: the right finger lands beside or on the neighbour
         assert bool(across_x) is expect_across_x, neighbour_height
+
+
+def test_regrowth_in_bytes_fills_the_same_pixels_as_the_wide_path() -> None:
+    rng = np.random.default_rng(7)
+    mask = rng.random((120, 90)) > 0.3
+    seeds = (rng.integers(1, 9, mask.shape) * (rng.random(mask.shape) > 0.8) * mask).astype(np.uint8)
+    grown = regrow(seeds, mask, 4)
+    assert grown.dtype == np.uint8
+    np.testing.assert_array_equal(grown, regrow(seeds.astype(np.uint16), mask, 4))
+    np.testing.assert_array_equal(grown, regrow(seeds.astype(np.int32), mask, 4))
+    assert np.all(grown[~mask] == seeds[~mask])  # nothing grows outside the mask
+
+
+def test_more_than_256_seed_pieces_label_the_same_objects() -> None:
+    """Over 256 labels the lookup-table path gives way to int32 labels; the regions are the same."""
+    depth = with_shape(floor(), rect_mask((200, 200), (60, 40), 10), 0.05)
+    depth = with_shape(depth, disk_mask((400, 260), 25), 0.04)
+    background = DepthBackground([frame(floor())])
+    f = frame(depth)
+    mask = background.foreground(f)
+    specks = np.zeros_like(mask)
+    specks[300:460:4, 20:620:4] = True  # 1600 isolated foreground pixels: seeds too small to keep
+    few, _ = find_regions(mask, background.depth - depth, depth, 40)
+    many, labels = find_regions(mask | specks, background.depth - depth, depth, 40)
+    assert [(r.area, r.bbox) for r in many] == [(r.area, r.bbox) for r in few]
+    assert not labels[specks & ~mask].any()
