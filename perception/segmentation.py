@@ -25,7 +25,6 @@ from drivers.params import StrictParams
 
 Mask = npt.NDArray[np.bool_]
 KERNEL_3X3 = np.ones((3, 3), np.uint8)
-ZERO = np.array([0.0])  # a scalar to OpenCV's compare
 
 
 class SegmentationParams(StrictParams):
@@ -113,10 +112,8 @@ def edge_cut(
 def regrow(seeds: npt.NDArray[Any], mask: Mask, iterations: int) -> npt.NDArray[Any]:
     """Grow labels into unlabelled ``mask`` pixels, one 3x3 ring per iteration (the largest
     neighbouring label wins). Returns labels of ``seeds``' dtype."""
-    if seeds.dtype == np.uint8:
-        return _regrow_u8(seeds, mask, iterations)
-    # OpenCV dilates 16-bit and float images; labels up to 2**24 are exact in float32.
-    grown = seeds.copy() if seeds.dtype == np.uint16 else seeds.astype(np.float32)
+    # OpenCV dilates 8- and 16-bit and float images; labels up to 2**24 are exact in float32.
+    grown = seeds.copy() if seeds.dtype in (np.uint8, np.uint16) else seeds.astype(np.float32)
     free = mask & (grown == 0)
     for _ in range(iterations):
         if not free.any():
@@ -124,18 +121,3 @@ def regrow(seeds: npt.NDArray[Any], mask: Mask, iterations: int) -> npt.NDArray[
         np.copyto(grown, cv2.dilate(grown, KERNEL_3X3), where=free)
         free &= grown == 0
     return grown.astype(seeds.dtype, copy=False)
-
-
-def _regrow_u8(seeds: npt.NDArray[np.uint8], mask: Mask, iterations: int) -> npt.NDArray[np.uint8]:
-    """:func:`regrow` for up to 255 labels (the usual frame) in OpenCV byte operations: a free
-    pixel is 0, so OR-ing in the dilation masked to the free pixels fills exactly those."""
-    grown: npt.NDArray[Any] = seeds
-    # 255 where free: unlabelled (seeds == 0 gives 255) and in the mask (1, so > 0 after the AND)
-    unlabelled = cv2.compare(seeds, ZERO, cv2.CMP_EQ)
-    free = cv2.compare(cv2.bitwise_and(unlabelled, mask.view(np.uint8)), ZERO, cv2.CMP_GT)
-    for _ in range(iterations):
-        if not cv2.countNonZero(free):
-            break
-        grown = cv2.bitwise_or(grown, cv2.bitwise_and(cv2.dilate(grown, KERNEL_3X3), free))
-        free = cv2.bitwise_and(free, cv2.compare(grown, ZERO, cv2.CMP_EQ))
-    return np.asarray(grown, dtype=np.uint8)
