@@ -109,9 +109,9 @@ def find_regions(
         crop_u8 = crop.view(np.uint8)
         # Two levels: outer contours and the holes inside them (hierarchy[..., 3] >= 0: a parent).
         found, hierarchy = cv2.findContours(crop_u8, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
-        parent = hierarchy[0][:, 3]
-        contours = [found[i] for i in np.flatnonzero(parent < 0)]
-        if any(cv2.contourArea(found[i]) >= MIN_HOLE_PX for i in np.flatnonzero(parent >= 0)):
+        parents = hierarchy[0][:, 3].tolist()  # a few contours: plain Python beats array calls
+        contours = [c for c, parent in zip(found, parents, strict=True) if parent < 0]
+        if any(p >= 0 and cv2.contourArea(c) >= MIN_HOLE_PX for c, p in zip(found, parents, strict=True)):
             filled = np.zeros_like(crop_u8)
             cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
             unclaimed = window[wy : wy + h, wx : wx + w] == 0  # no other region's
