@@ -3,8 +3,8 @@
 Every frame the perception pipeline makes a few megabytes of full-frame temporaries (640x480
 float32 heights, masks, label images) and frees them. glibc's defaults hand such blocks back to
 the kernel (a freed top of heap over the trim threshold is trimmed; blocks over the dynamic mmap
-threshold are unmapped), so the next frame touches fresh pages again: about 1000 page faults per
-frame on the project's VMs, a quarter to a third of the detection time. Keeping freed memory in
+threshold are unmapped), so the next frame touches fresh pages again, each a page fault
+(``tests/cell/test_allocator.py`` counts them for a frame's worth). Keeping freed memory in
 the heap makes every frame reuse the same pages. The price is that the process keeps its peak
 heap (tens of MB) instead of shrinking between frames.
 
