@@ -15,15 +15,6 @@ HEIGHT_PERCENTILE = 90.0  # robust top of a region: ignores noise spikes and edg
 MIN_HOLE_PX = 12.0  # smaller holes (single dropped depth pixels) are left open: filling costs time
 
 
-def principal_angle(points_uv: npt.NDArray[np.float64]) -> float:
-    """Angle of the major axis of a point set (N, 2) [rad], in [0, pi)."""
-    centred = points_uv - points_uv.mean(axis=0)
-    cov = centred.T @ centred / max(len(points_uv) - 1, 1)
-    # Closed form for a 2x2 symmetric matrix: angle of the largest eigenvector.
-    angle = 0.5 * np.arctan2(2 * cov[0, 1], cov[0, 0] - cov[1, 1])
-    return float(angle % np.pi)
-
-
 def _moments_angle(m: dict[str, float]) -> float:
     """Major-axis angle [rad] of a binary mask from its central second moments."""
     return float((0.5 * np.arctan2(2 * m["mu11"], m["mu20"] - m["mu02"])) % np.pi)
