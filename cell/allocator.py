@@ -17,7 +17,6 @@ as they are. The same effect from the environment: ``MALLOC_TRIM_THRESHOLD_`` an
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import logging
 
 log = logging.getLogger(__name__)
@@ -33,13 +32,11 @@ def keep_freed_memory() -> bool:
 
     Returns False (and changes nothing) where the C library is not glibc.
     """
-    name = ctypes.util.find_library("c")
-    if name is None:
-        return False
     try:
-        libc = ctypes.CDLL(name)
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):  # no such library, or not glibc (no mallopt)
+        # The process's own symbols (libc among them): no library search, which would spawn
+        # ldconfig at every start of the command.
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # not glibc: no mallopt
         return False
     mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     mallopt.restype = ctypes.c_int
