@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from drivers.base import CameraIntrinsics
+from drivers.errors import DriverError
 from drivers.sim.camera import SimKinectCamera
 from drivers.sim.scene import generate_scene
 from drivers.sim.world import SimWorld
@@ -46,26 +47,29 @@ class ObjectCoverage:
     rejected: dict[str, int]
 
 
-def grasp_on_object(
-    pose: GraspPose,
-    seg: npt.NDArray[np.int32],
-    body: int,
-    T_world_camera: npt.NDArray[np.float64],
-    K: CameraIntrinsics,
-) -> bool:
-    """The grasp's centre (at the object's top) lies on ``body`` and both finger faces lie off it."""
+def grasp_pixels(
+    grasps: list[GraspPose], T_world_camera: npt.NDArray[np.float64], K: CameraIntrinsics
+) -> list[tuple[tuple[int, int], list[tuple[int, int]]]]:
+    """Each grasp's centre at its object's top and its two finger faces, as image pixels (u, v)."""
     T_camera_world = np.linalg.inv(T_world_camera)
-    top = pose.position + np.array([0.0, 0.0, pose.approach_depth])
-    centre = project((T_camera_world[:3, :3] @ top + T_camera_world[:3, 3])[None, :], K)[0]
-    u, v = np.rint(centre).astype(int)
+    out = []
+    for pose in grasps:
+        top = pose.position + np.array([0.0, 0.0, pose.approach_depth])
+        centre = project((T_camera_world[:3, :3] @ top + T_camera_world[:3, 3])[None, :], K)[0]
+        faces = [tuple(np.rint(face).astype(int).tolist()) for face in pose.rect.finger_centres()]
+        out.append((tuple(np.rint(centre).astype(int).tolist()), faces))
+    return out
+
+
+def on_object(
+    centre: tuple[int, int], faces: list[tuple[int, int]], seg: npt.NDArray[np.int32], body: int
+) -> bool:
+    """The grasp's centre pixel lies on ``body`` and both finger faces lie off it."""
     h, w = seg.shape
+    u, v = centre
     if not (0 <= u < w and 0 <= v < h) or seg[v, u] != body:
         return False
-    for face in pose.rect.finger_centres():
-        fu, fv = np.rint(face).astype(int)
-        if 0 <= fu < w and 0 <= fv < h and seg[fv, fu] == body:
-            return False
-    return True
+    return not any(0 <= fu < w and 0 <= fv < h and seg[fv, fu] == body for fu, fv in faces)
 
 
 async def pile_coverage(
@@ -92,8 +96,9 @@ async def pile_coverage(
         frame = await camera.capture()
         seg = camera.last_segmentation
         if seg is None:
-            raise RuntimeError("the sim camera kept no segmentation image")
+            raise DriverError(camera.name, "the sim camera kept no segmentation image")
         result = detector.detect(frame)
+        pixels = grasp_pixels(result.grasps, frame.T_world_camera, frame.intrinsics)
         h, w = seg.shape
         centre_ids = [
             seg[min(max(round(r.rect.center[1]), 0), h - 1), min(max(round(r.rect.center[0]), 0), w - 1)]
@@ -103,10 +108,7 @@ async def pile_coverage(
             visible = int(np.count_nonzero(seg == obj.body_id))
             if visible < MIN_VISIBLE_PX:
                 continue
-            covered = any(
-                grasp_on_object(g, seg, obj.body_id, frame.T_world_camera, frame.intrinsics)
-                for g in result.grasps
-            )
+            covered = any(on_object(centre, faces, seg, obj.body_id) for centre, faces in pixels)
             on_it = [r for r, body in zip(result.rejected, centre_ids, strict=True) if body == obj.body_id]
             reasons = Counter(r.reason.value for r in on_it)
             rows.append(ObjectCoverage(seed, obj.spec.name, visible, covered, dict(reasons)))
