@@ -133,7 +133,7 @@ class GraspDetector:
         rects = frame_candidates(regions, labels, gripper, fx, candidates)
         lap("candidates")
         min_valid = self.params.min_valid_fraction
-        valid, rejected = validate(rects, by_label, depth, height, fx, gripper, min_valid)
+        valid, rejected = validate(rects, by_label, depth, fx, gripper, min_valid)
         lap("validation")
         # Second pass: a region left without a valid grasp (a rectangle whose MIP grasp met a wall,
         # an object squeezed between neighbours) gets the line generators again, denser and with
@@ -145,7 +145,7 @@ class GraspDetector:
         hard = hard[: candidates.second_pass_regions]
         if hard and candidates.second_pass_density > 1.0:
             more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
-            ok, no = validate(more, by_label, depth, height, fx, gripper, min_valid)
+            ok, no = validate(more, by_label, depth, fx, gripper, min_valid)
             valid, rejected = valid + ok, rejected + no
             rects = rects + more
         lap("second_pass")

@@ -1,6 +1,6 @@
 """Depth-aware validation of candidate grasps (thesis section 3.6), vectorised per frame.
 
-For every candidate, both finger footprints are sampled in the depth and height images:
+For every candidate, both finger footprints are sampled in the depth image:
 - at least ``min_valid_fraction`` (50 %) valid depth under each finger, else NAN_DEPTH;
 - the highest surface under each finger at least ``clearance_m`` (0.01 m) below the object's top,
   measured in absolute depth, else COLLISION (depth-aware, so stacked objects and bin walls are
@@ -40,7 +40,6 @@ def validate(
     rects: list[GraspRect],
     regions: dict[int, Region],
     depth: npt.NDArray[np.float32],
-    height: npt.NDArray[np.float32],
     fx: float,
     gripper: GripperGeometry,
     min_valid_fraction: float = 0.5,

@@ -16,16 +16,14 @@ from perception.validation import validate
 from tests.perception.synthetic import FLOOR, K, disk_mask, floor, frame, rect_mask, with_shape
 
 
-def regions_of(depth: np.ndarray) -> tuple[list, np.ndarray, np.ndarray]:
+def regions_of(depth: np.ndarray) -> tuple[list, np.ndarray]:
     background = DepthBackground([frame(floor())])
     f = frame(depth)
-    height = background.depth - f.depth
-    regions, labels = find_regions(background.foreground(f), height, f.depth, 40)
-    return regions, labels, height
+    return find_regions(background.foreground(f), background.depth - f.depth, f.depth, 40)
 
 
 def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> None:
-    regions, _, _ = regions_of(with_shape(floor(), rect_mask((320, 240), (60, 30), 30.0), 0.03))
+    regions, _ = regions_of(with_shape(floor(), rect_mask((320, 240), (60, 30), 30.0), 0.03))
     (region,) = regions
     assert is_rectangular(region)
     (grasp,), special_case = mip_grasps(region, 10.0)
@@ -37,7 +35,7 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
 
 
 def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
-    regions, labels, _ = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
+    regions, labels = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
     (region,) = regions
     grasps = frame_candidates(
         [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
@@ -53,7 +51,7 @@ def test_l_shape_has_one_hull_patch_in_its_notch() -> None:
     mask = np.zeros((480, 640), bool)
     mask[200:280, 300:320] = True  # vertical bar
     mask[260:280, 300:360] = True  # foot
-    regions, _, _ = regions_of(with_shape(floor(), mask, 0.03))
+    regions, _ = regions_of(with_shape(floor(), mask, 0.03))
     (region,) = regions
     assert not is_rectangular(region)
     (patch,) = hull_patches(region)
@@ -65,7 +63,7 @@ def test_neighbour_under_a_finger_is_a_collision_and_missing_depth_is_nan_depth(
     box = rect_mask((300, 240), (40, 24), 0.0)
     neighbour = rect_mask((300 + 35, 240), (16, 40), 0.0)
     depth = with_shape(with_shape(floor(), box, 0.03), neighbour, 0.06)
-    regions, _, height = regions_of(depth)
+    regions, _ = regions_of(depth)
     by_label = {r.label: r for r in regions}
     box_label = next(r.label for r in regions if abs(r.height - 0.03) < 0.005)
     # Closing along x: the right finger lands on the taller neighbour.
@@ -74,11 +72,11 @@ def test_neighbour_under_a_finger_is_a_collision_and_missing_depth_is_nan_depth(
     across = GraspRect((300.0, 240.0), np.pi / 2, 40.0, 12.0, "test", box_label)
     holed = depth.copy()
     holed[255:275, 285:315] = np.nan
-    ok, rejected = validate([into_neighbour], by_label, depth, height, K.fx, GripperGeometry())
+    ok, rejected = validate([into_neighbour], by_label, depth, K.fx, GripperGeometry())
     assert not ok and rejected[0].reason is Reject.COLLISION
-    ok, rejected = validate([across], by_label, holed, height, K.fx, GripperGeometry())
+    ok, rejected = validate([across], by_label, holed, K.fx, GripperGeometry())
     assert not ok and rejected[0].reason is Reject.NAN_DEPTH
-    ok, _ = validate([across], by_label, depth, height, K.fx, GripperGeometry())
+    ok, _ = validate([across], by_label, depth, K.fx, GripperGeometry())
     assert len(ok) == 1
 
 
