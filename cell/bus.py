@@ -27,14 +27,14 @@ from typing import Any, Literal
 import zenoh
 from pydantic import Field
 
+from cell.executive.commands import command_names
 from cell.journal import json_default
-from drivers.errors import ConfigError, DriverError
-from drivers.params import StrictParams
+from core.errors import ConfigError, DriverError
+from core.params import StrictParams
 
 log = logging.getLogger(__name__)
 
 SCHEMA = 1
-COMMANDS = ("start", "pause", "resume", "stop", "estop")
 
 
 class BusParams(StrictParams):
@@ -125,7 +125,7 @@ class CellBus:
             ) from None
         for key in ("state", "event", "metrics", "detections", "camera/rgb"):
             self._publishers[key] = self._session.declare_publisher(f"{self.prefix}/{key}")
-        for name in COMMANDS:
+        for name in command_names():
             self._declared.append(
                 self._session.declare_queryable(f"{self.prefix}/cmd/{name}", self._handoff(name))
             )
@@ -191,9 +191,6 @@ class CellBus:
         publisher = self._publishers.get(key)
         if publisher is not None:
             publisher.put(payload)
-
-    async def on_state(self, event: str, source: str, dest: str) -> None:
-        self.publish("state", message("state", cell=self.cell_id, event=event, source=source, state=dest))
 
     async def close(self) -> None:
         """Undeclare everything and close the session; safe to call more than once."""

@@ -9,8 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import CameraIntrinsics, JointTrajectory, RGBDFrame
-from drivers.layout import CellLayout
+from core import CameraIntrinsics, JointTrajectory, RGBDFrame, StepName
+from core.layout import CellLayout
+from core.steps import OUT_OF_VIEW
 from motion.kinematics import ArmKinematics
 from motion.plan import Step
 from perception.geometry import box_footprint_mask, project
@@ -47,6 +48,7 @@ class CameraView:
 
 
 LINK_SAMPLES = 4  # points per link between consecutive joints
+MIN_AHEAD_M = 0.05  # points nearer the camera than this along its axis are behind or at the lens [m]
 
 
 def arm_in_view(kin: ArmKinematics, q: npt.NDArray[np.float64], view: CameraView, radius_m: float) -> bool:
@@ -57,7 +59,7 @@ def arm_in_view(kin: ArmKinematics, q: npt.NDArray[np.float64], view: CameraView
     points = np.vstack([a + t[:, None] * (b - a) for a, b in itertools.pairwise(joints)] + [joints[-1:]])
     T_camera_world = np.linalg.inv(view.T_world_camera)
     cam = points @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
-    ahead = cam[:, 2] > 0.05
+    ahead = cam[:, 2] > MIN_AHEAD_M
     if not ahead.any():
         return False
     cam = cam[ahead]
@@ -71,25 +73,20 @@ def arm_in_view(kin: ArmKinematics, q: npt.NDArray[np.float64], view: CameraView
 
 def split_for_capture(
     steps: list[Step], kin: ArmKinematics, view: CameraView, arm_radius_m: float
-) -> tuple[list[Step], str | None]:
+) -> tuple[list[Step], StepName | None]:
     """Where the next frame can be captured: the first moment after the grasp that the whole arm
     (every link a ball of ``arm_radius_m``) is out of the camera's view of the pick bin.
 
     Returns the steps, with ``transfer`` or ``retreat`` cut in two at that moment (the second part
-    named ``transfer_out`` / ``retreat_out``), and the name of the step before which to capture:
+    named ``transfer_out`` / ``retreat_out``), and the step before which to capture:
     ``transfer_out``, ``release`` (the place pose is already clear), ``retreat_out``, or None when
     the arm never clears the view before it is back at observe (capture there).
     """
     out: list[Step] = []
-    capture: str | None = None
+    capture: StepName | None = None
     for step in steps:
         traj = step.trajectory
-        if (
-            capture is not None
-            or step.name not in ("transfer", "retreat")
-            or traj is None
-            or len(traj.times) < 4
-        ):
+        if capture is not None or step.name not in OUT_OF_VIEW or traj is None or len(traj.times) < 4:
             out.append(step)
             continue
         n = len(traj.times)
@@ -98,8 +95,10 @@ def split_for_capture(
         )
         if cut is None:
             out.append(step)
-            if step.name == "transfer" and not arm_in_view(kin, traj.positions[-1], view, arm_radius_m):
-                capture = "release"
+            if step.name == StepName.TRANSFER and not arm_in_view(
+                kin, traj.positions[-1], view, arm_radius_m
+            ):
+                capture = StepName.RELEASE
             continue
         first = JointTrajectory(
             traj.joint_names, traj.times[: cut + 1], traj.positions[: cut + 1], traj.velocities[: cut + 1]
@@ -107,9 +106,14 @@ def split_for_capture(
         rest = JointTrajectory(
             traj.joint_names, traj.times[cut:] - traj.times[cut], traj.positions[cut:], traj.velocities[cut:]
         )
-        capture = f"{step.name}_out"
+        capture = OUT_OF_VIEW[StepName(step.name)]
         out += [Step(step.name, first), Step(capture, rest)]
     return out, capture
+
+
+# The pick's region is judged on this square of pixels around the grasp centre (7 x 7): enough to
+# outvote a few noisy depth readings, small enough to stay on a 35 mm object.
+REGION_PATCH_HALF_PX = 3
 
 
 def region_gone(
@@ -121,7 +125,8 @@ def region_gone(
     """Is the surface under the grasp now ``margin_m`` [m] lower than the object that was there?"""
     u, v = (round(c) for c in grasp.rect.center)
     height = background_depth - depth
-    patch = height[max(v - 3, 0) : v + 4, max(u - 3, 0) : u + 4]
+    r = REGION_PATCH_HALF_PX
+    patch = height[max(v - r, 0) : v + r + 1, max(u - r, 0) : u + r + 1]
     finite = patch[np.isfinite(patch)]
     if finite.size == 0:
         return True

@@ -29,7 +29,8 @@ from cell.commands import (
     cmd_scenario,
 )
 from cell.config import load_config
-from cell.sim_tools import (
+from cell.executive.commands import command_names
+from cell.lab.sim_tools import (
     cmd_bench_motion,
     cmd_bench_perception,
     cmd_bench_world,
@@ -40,7 +41,7 @@ from cell.sim_tools import (
     cmd_record,
     cmd_world_show,
 )
-from drivers.errors import CellError
+from core.errors import CellError
 
 EXIT_USER_ERROR = 2
 
@@ -176,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     mon.set_defaults(func=cmd_monitor)
 
     cmd = sub.add_parser("cmd", help="send a command to a cell; exits non-zero when refused")
-    cmd.add_argument("name", choices=["start", "pause", "resume", "stop", "estop"])
+    cmd.add_argument("name", choices=command_names())
     cmd.add_argument("--cell", required=True)
     cmd.add_argument("--connect", action="append", default=None)
     cmd.add_argument("--timeout", type=float, default=5.0)
@@ -288,7 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except CellError as exc:
-        from cell.controller import CellFault
+        from cell.executive.controller import CellFault
 
         print(f"error: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, CellFault) else EXIT_USER_ERROR

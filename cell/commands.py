@@ -22,19 +22,21 @@ def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from cell.lab.scenario import sim_stage  # fills the bin of a sim cell; None on hardware
     from cell.progress import RunView
-    from cell.scenario import run_session
+    from cell.run import run_session
 
     config = _with_overrides(load_config(args.config), args)
     seed = config.seed if args.seed is None else args.seed
-    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start)
+    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start, stage=sim_stage)
     return 0
 
 
 def cmd_bench_cycle(args: argparse.Namespace) -> int:
     import tempfile
 
-    from cell.scenario import run_session
+    from cell.lab.scenario import sim_stage
+    from cell.run import run_session
 
     rows: dict[str, Any] = {}
     for path in args.configs:
@@ -52,6 +54,7 @@ def cmd_bench_cycle(args: argparse.Namespace) -> int:
                     None,
                     Path(root),
                     objects=args.objects,
+                    stage=sim_stage,
                 )
             rows[base.cell_id]["concurrent" if concurrency else "sequential"] = {
                 "attempts": m.attempts,
@@ -83,7 +86,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_diagram(args: argparse.Namespace) -> int:
-    from cell.machine import export_diagram
+    from cell.executive.machine import export_diagram
 
     export_diagram(str(args.out))
     print(f"{args.out}: state machine as Graphviz dot (render: dot -Tpng {args.out} -o cell.png)")
@@ -121,9 +124,9 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from cell.scenario_report import plot_report, print_report
-    from cell.scenario_runner import run_suite
-    from cell.scenario_suite import load_suite
+    from cell.lab.scenario_report import plot_report, print_report
+    from cell.lab.scenario_runner import run_suite
+    from cell.lab.scenario_suite import load_suite
 
     suite = load_suite(args.suite)
     robots = list(suite.robots) if "all" in (args.robot or []) else (args.robot or ["ur5"])
@@ -163,8 +166,8 @@ def _report_scenario_run(folder: Path, as_json: bool) -> int:
 
     from rich.console import Console
 
-    from cell.scenario_report import plot_report, print_report
-    from cell.scenario_runner import rescore
+    from cell.lab.scenario_report import plot_report, print_report
+    from cell.lab.scenario_runner import rescore
 
     report = rescore(folder)
     plot_report(report, folder / "report.png")

@@ -18,9 +18,9 @@ from pydantic import BaseModel, Field
 
 from cell.bus import BusParams
 from cell.controller_params import ControllerParams
-from drivers.errors import ConfigError
-from drivers.layout import CellLayout
-from drivers.params import StrictParams, validate_params
+from core.errors import ConfigError
+from core.layout import CellLayout
+from core.params import StrictParams, validate_params
 from drivers.registry import parse_section
 from motion.plan import PlanParams
 from perception.pipeline import PerceptionParams

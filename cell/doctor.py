@@ -10,8 +10,8 @@ from rich.table import Table
 
 from cell.config import CellConfig
 from cell.hardware import build_drivers
+from core.errors import CellError
 from drivers.base import Driver
-from drivers.errors import CellError
 
 
 @dataclass

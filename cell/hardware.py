@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from typing import TypeVar
 
 from cell.config import CellConfig
+from core.errors import DriverError
 from drivers.base import Arm, Camera, Driver, Gripper, World
-from drivers.errors import DriverError
 from drivers.registry import DriverContext, create_driver
 
 log = logging.getLogger(__name__)

@@ -9,8 +9,22 @@ from __future__ import annotations
 import json
 import os
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any, TextIO
+
+from cell.events import (
+    AttemptEnded,
+    Calibrated,
+    CellEvent,
+    CommandTaken,
+    FaultRaised,
+    SceneEnded,
+    SceneStarted,
+    SessionEnded,
+    StateChanged,
+    Subscriber,
+)
 
 SCHEMA = 1
 
@@ -56,3 +70,42 @@ def read_journal(path: Path) -> list[dict[str, Any]]:
             except json.JSONDecodeError:
                 continue  # the line a crash cut short
     return records
+
+
+def journal_record(event: CellEvent) -> tuple[str, dict[str, Any]] | None:
+    """The journal line (kind, fields) of a controller event; None for events not journaled
+    (detections are pictures and bus messages, not journal lines; metrics are recomputed)."""
+    match event:
+        case StateChanged():
+            return "state", {
+                "event": event.trigger,
+                "source": event.source,
+                "state": event.state,
+                "t": event.t,
+            }
+        case Calibrated():
+            return "calibrated", {"frames": event.frames, "t": event.t}
+        case CommandTaken():
+            return "command", {"command": event.command, "state": event.state, "t": event.t}
+        case SceneStarted():
+            return "scene_start", {"scene": event.scene, "t": event.t}
+        case AttemptEnded():
+            return "attempt", {"scene": event.scene, **event.record.as_json()}
+        case SceneEnded():
+            return "scene_end", asdict(event)
+        case FaultRaised():
+            return "fault", {"error": event.error, "type": event.type, "t": event.t}
+        case SessionEnded():
+            return "session_end", {"how": event.how, "scenes": event.scenes, "t": event.t}
+    return None
+
+
+def journal_subscriber(journal: Journal) -> Subscriber:
+    """Writes every journaled event to ``journal`` as it happens."""
+
+    def write(event: CellEvent) -> None:
+        line = journal_record(event)
+        if line is not None:
+            journal.write(line[0], **line[1])
+
+    return write

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from cell.events import AttemptEnded, CellEvent, EventStream, MetricsUpdated, SceneEnded
+
 
 @dataclass(frozen=True)
 class SessionMetrics:
@@ -85,3 +87,18 @@ def compute_metrics(records: list[dict[str, Any]]) -> SessionMetrics:
         arm_wait_s_total=float(sum(waits)),
         failures=dict(Counter(a["failure"] for a in attempts if a.get("failure"))),
     )
+
+
+class MetricsFeed:
+    """Subscriber: after every attempt and scene, the session's metrics so far as an event.
+
+    Recomputed from the journal's own records (``Journal.records``), so the rolling figures are
+    the ones ``cell report`` will give. Subscribe it after the journal.
+    """
+
+    def __init__(self, records: list[dict[str, Any]], events: EventStream) -> None:
+        self.records, self.events = records, events
+
+    def on_event(self, event: CellEvent) -> None:
+        if isinstance(event, AttemptEnded | SceneEnded):
+            self.events.emit(MetricsUpdated(compute_metrics(self.records).as_json()))

@@ -19,7 +19,7 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
-from drivers.errors import DriverError
+from core.errors import DriverError
 
 
 def client_config(connect: list[str], zenoh_config: str | None = None) -> zenoh.Config:

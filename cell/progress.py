@@ -7,30 +7,35 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
+from cell.events import AttemptEnded, CellEvent, SceneEnded, SceneStarted
 from cell.metrics import SessionMetrics
-from cell.records import AttemptRecord
 
 console = Console(highlight=False)
 
 
 class RunView:
+    """Subscriber to the controller's events (``on_event``)."""
+
     def __init__(self, cell_id: str, folder: Path) -> None:
         self.cell_id, self.folder = cell_id, folder
         console.print(f"[bold]{cell_id}[/]: session in {folder}")
 
-    def scene_start(self, scene: int) -> None:
-        console.print(f"scene {scene}")
-
-    async def on_attempt(self, r: AttemptRecord) -> None:
-        mark = "[green]ok[/]" if r.success else f"[red]{r.failure.value if r.failure else '?'}[/]"
-        source = r.grasp["rect"]["source"] if r.grasp else "-"
-        console.print(
-            f"  attempt {r.index:>2} {mark:<28} grasp {source:<12} perception {r.perception_ms:5.1f} ms  "
-            f"motion {r.motion_s:5.2f} s  wait {r.wait_s:5.3f} s  {r.detail}"
-        )
-
-    def scene_end(self, scene: int, cleared: bool) -> None:
-        console.print(f"scene {scene}: {'[green]cleared[/]' if cleared else '[red]not cleared[/]'}")
+    def on_event(self, event: CellEvent) -> None:
+        match event:
+            case SceneStarted():
+                console.print(f"scene {event.scene}")
+            case AttemptEnded():
+                r = event.record
+                mark = "[green]ok[/]" if r.success else f"[red]{r.failure.value if r.failure else '?'}[/]"
+                source = r.grasp["rect"]["source"] if r.grasp else "-"
+                console.print(
+                    f"  attempt {r.index:>2} {mark:<28} grasp {source:<12} "
+                    f"perception {r.perception_ms:5.1f} ms  motion {r.motion_s:5.2f} s  "
+                    f"wait {r.wait_s:5.3f} s  {r.detail}"
+                )
+            case SceneEnded():
+                verdict = "[green]cleared[/]" if event.cleared else f"[red]not cleared[/] ({event.how})"
+                console.print(f"scene {event.scene}: {verdict}")
 
     def final(self, metrics: SessionMetrics) -> None:
         print_metrics(self.folder.name, metrics)

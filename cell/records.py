@@ -1,22 +1,11 @@
-"""What one attempt was, and how it ended (the thesis's failure kinds, table 4.3)."""
+"""What one attempt was, and how it ended (failure kinds: :class:`core.FailureKind`)."""
 
 from __future__ import annotations
 
-import enum
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-
-class FailureKind(enum.Enum):
-    NO_FEASIBLE_GRASP = "no_feasible_grasp"
-    UNREACHABLE = "unreachable"
-    PLAN_COLLISION = "plan_collision"
-    EMPTY_GRASP = "empty_grasp"
-    SLIP = "slip"
-    MULTIPLE_OBJECTS = "multiple_objects"
-    NAN_DEPTH = "nan_depth"
-    NOT_REMOVED = "not_removed"  # held through transfer, yet the region is still in the bin
-    FAULT = "fault"
+from core import FailureKind
 
 
 @dataclass
@@ -32,12 +21,15 @@ class AttemptRecord:
         success: Lifted, held to the place bin and released, and its region gone from the bin.
         failure: Failure kind, None on success.
         detail: Human-readable reason.
-        perception_ms: Wall time of perceiving the attempt's frame [ms].
+        perception_ms: Compute time of perceiving the attempt's frame [ms].
         motion_s: Time the arm spent moving in this attempt [s].
         wait_s: Time the arm stood still waiting for perception [s].
         cycle_s: Clock time from the attempt's start to the next attempt's start [s].
-        phases: Phase name -> duration [s].
+        phases: Step name -> duration [s].
         grip_width_m: Gripper width after closing [m].
+        rejected: Validation reason -> candidates it rejected.
+        windows: Wall-clock [start, end] of overlapping work (transfer, next perception) [s].
+        recovery: The recovery skills run after a failure, in order.
     """
 
     index: int
@@ -53,8 +45,9 @@ class AttemptRecord:
     phases: dict[str, float] = field(default_factory=dict)
     grip_width_m: float | None = None
     rejected: dict[str, int] = field(default_factory=dict)
-    windows: dict[str, list[float]] = field(default_factory=dict)  # wall-clock [start, end] of overlaps
+    windows: dict[str, list[float]] = field(default_factory=dict)
     t_start: float = 0.0
+    recovery: list[str] = field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
         out = asdict(self)

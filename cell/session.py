@@ -13,7 +13,7 @@ import yaml
 from cell.config import CellConfig
 from cell.journal import Journal, read_journal
 from cell.metrics import SessionMetrics, compute_metrics
-from drivers.errors import ConfigError
+from core.errors import ConfigError
 
 JOURNAL = "journal.jsonl"
 SUMMARY = "summary.json"

@@ -1,43 +1,18 @@
-"""Hardware behind interfaces: cameras, arms, grippers, and the registry that builds them."""
+"""Hardware behind interfaces: cameras, arms, grippers, and the registry that builds them.
 
-from drivers.base import (
-    Arm,
-    ArmModel,
-    Camera,
-    CameraIntrinsics,
-    Driver,
-    ExecutionOutcome,
-    ExecutionResult,
-    Gripper,
-    GripResult,
-    JointLimits,
-    JointState,
-    JointTrajectory,
-    RGBDFrame,
-    World,
-)
-from drivers.errors import CellError, ConfigError, DriverError, DriverTimeout
+The data types crossing the interfaces (frames, joint states, trajectories) and the errors are
+the leaf package's: ``from core import RGBDFrame, DriverError``.
+"""
+
+from drivers.base import Arm, Camera, Driver, Gripper, World
 from drivers.registry import DriverContext, available_drivers, create_driver, parse_section
 
 __all__ = [
     "Arm",
-    "ArmModel",
     "Camera",
-    "CameraIntrinsics",
-    "CellError",
-    "ConfigError",
     "Driver",
     "DriverContext",
-    "DriverError",
-    "DriverTimeout",
-    "ExecutionOutcome",
-    "ExecutionResult",
-    "GripResult",
     "Gripper",
-    "JointLimits",
-    "JointState",
-    "JointTrajectory",
-    "RGBDFrame",
     "World",
     "available_drivers",
     "create_driver",

@@ -17,10 +17,10 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from core.errors import ConfigError
+from core.layout import CellLayout
+from core.params import join_key, validate_params
 from drivers.base import Driver, World
-from drivers.errors import ConfigError
-from drivers.layout import CellLayout
-from drivers.params import join_key, validate_params
 from drivers.vendor import missing
 
 log = logging.getLogger(__name__)

@@ -8,7 +8,7 @@ import sys
 from dataclasses import dataclass
 from types import ModuleType
 
-from drivers.errors import DriverError
+from core.errors import DriverError
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from drivers.layout import CellLayout
+from core.layout import CellLayout
 from motion.kinematics import ArmKinematics
 
 FloatArray = npt.NDArray[np.float64]

@@ -1,14 +1,20 @@
-"""Errors of the motion layer; each names what was asked and why it cannot be done."""
+"""Errors of the motion layer; each names what was asked and why it cannot be done.
+
+Each carries the :class:`core.FailureKind` the controller records for an attempt it ends, and
+rebuilds from its facts when pickled (scenario workers send errors across processes).
+"""
 
 from __future__ import annotations
 
-from drivers.errors import CellError
+from typing import ClassVar
+
+from core import CellError, FailureKind
 
 
 class MotionError(CellError):
     """Root of motion errors. ``kind`` is the failure kind the controller records."""
 
-    kind = "fault"
+    kind: ClassVar[FailureKind] = FailureKind.UNREACHABLE
 
 
 class Unreachable(MotionError):
@@ -19,20 +25,28 @@ class Unreachable(MotionError):
         reason: Why (out of reach, no IK convergence, limits).
     """
 
-    kind = "unreachable"
+    kind = FailureKind.UNREACHABLE
 
     def __init__(self, target: str, reason: str) -> None:
+        self._init_args = (target, reason)
         self.target = target
         self.reason = reason
         super().__init__(f"unreachable target {target}: {reason}")
 
 
 class PlanCollision(MotionError):
-    """A planned configuration puts the robot into the cell model."""
+    """A planned configuration puts the robot into the cell model.
 
-    kind = "plan_collision"
+    Attributes:
+        segment: The plan step, e.g. ``approach``.
+        pair: The two colliding bodies (robot link, cell part).
+        t: Time into the segment of the first colliding sample [s].
+    """
+
+    kind = FailureKind.PLAN_COLLISION
 
     def __init__(self, segment: str, pair: tuple[str, str], t: float) -> None:
+        self._init_args = (segment, pair, t)
         self.segment = segment
         self.pair = pair
         self.t = t
@@ -42,9 +56,10 @@ class PlanCollision(MotionError):
 class LimitViolation(MotionError):
     """A trajectory leaves a joint's position, velocity or acceleration limit."""
 
-    kind = "unreachable"
+    kind = FailureKind.UNREACHABLE
 
     def __init__(self, segment: str, joint: str, quantity: str, value: float, limit: float) -> None:
+        self._init_args = (segment, joint, quantity, value, limit)
         self.segment, self.joint, self.quantity, self.value, self.limit = (
             segment,
             joint,

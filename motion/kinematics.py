@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from drivers.base import JointLimits
+from core import JointLimits
 from motion.robots import RobotSpec
 from motion.urdf import FINGER_JOINTS, TCP_FRAME, compose_urdf
 

@@ -15,8 +15,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import JointTrajectory
-from drivers.params import StrictParams
+from core import JointTrajectory, StepName
+from core.params import StrictParams
 from motion.collision import CellCollisionModel
 from motion.errors import LimitViolation, PlanCollision
 from motion.ik import solve, solve_top_down, top_down
@@ -43,7 +43,7 @@ class PlanParams(StrictParams):
 class Step:
     """One step of a plan: a trajectory, or a gripper action (``open`` to a width [m], ``close``)."""
 
-    name: str
+    name: StepName
     trajectory: JointTrajectory | None = None
     gripper: str = ""
     width_m: float = 0.0
@@ -58,7 +58,7 @@ class PickPlan:
     def motion_time_s(self) -> float:
         return sum(s.trajectory.duration for s in self.steps if s.trajectory is not None)
 
-    def step(self, name: str) -> Step:
+    def step(self, name: StepName) -> Step:
         return next(s for s in self.steps if s.name == name)
 
 
@@ -153,14 +153,14 @@ def plan_pick(
     width = float(np.clip(opening_m, spec.gripper.closed_width_m, spec.gripper.max_width_m))
     plan = PickPlan(
         steps=[
-            Step("open", gripper="open", width_m=width),
-            Step("pregrasp", joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp")),
-            Step("approach", approach),
-            Step("close", gripper="close"),
-            Step("lift", lift),
-            Step("transfer", transfer),
-            Step("release", gripper="open", width_m=spec.gripper.max_width_m),
-            Step("retreat", joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
+            Step(StepName.OPEN, gripper="open", width_m=width),
+            Step(StepName.PREGRASP, joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp")),
+            Step(StepName.APPROACH, approach),
+            Step(StepName.CLOSE, gripper="close"),
+            Step(StepName.LIFT, lift),
+            Step(StepName.TRANSFER, transfer),
+            Step(StepName.RELEASE, gripper="open", width_m=spec.gripper.max_width_m),
+            Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
         ],
         grasp_yaw=yaw,
     )

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drivers.base import JointLimits
+from core import JointLimits
 from motion.errors import MotionError
 
 ROBOTS_DIR = "cmeel.prefix/share/example-robot-data/robots"

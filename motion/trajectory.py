@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 import ruckig
 
-from drivers.base import JointLimits, JointTrajectory
+from core import JointLimits, JointTrajectory
 from motion.errors import LimitViolation, MotionError, Unreachable
 from motion.ik import IKParams, solve_from
 from motion.kinematics import ArmKinematics

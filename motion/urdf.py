@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import ArmModel
+from core import ArmModel
 from motion.errors import MotionError
 from motion.robots import GripperSpec, RobotSpec
 

@@ -18,9 +18,9 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import RGBDFrame
-from drivers.errors import CellError
-from drivers.params import StrictParams
+from core import RGBDFrame
+from core.errors import CellError
+from core.params import StrictParams
 
 Mask = npt.NDArray[np.bool_]
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from drivers.base import RGBDFrame
+from core import RGBDFrame
 from perception.background import BackgroundModel
 from perception.pipeline import GraspDetector, PerceptionParams
 

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.params import StrictParams
+from core.params import StrictParams
 from perception.generators import FrameLines, com_rotation_lines, pca_lines, skeleton_lines
 from perception.gripper import GripperGeometry
 from perception.lines import LineBatch, grasps_from_lines, normal_field

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import RGBDFrame
+from core import RGBDFrame
 from perception.types import GraspRect, Region
 
 PATCH = 28

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import CameraIntrinsics
-from drivers.transforms import transform_points
+from core import CameraIntrinsics
+from core.transforms import transform_points
 from perception.types import GraspPose, GraspRect
 
 FloatArray = npt.NDArray[np.float64]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from drivers.params import StrictParams
+from core.params import StrictParams
 
 
 class GripperGeometry(StrictParams):

@@ -18,7 +18,7 @@ import numpy.typing as npt
 import torch
 from torch import nn
 
-from drivers.errors import CellError
+from core.errors import CellError
 from perception.features import CHANNELS, PATCH
 
 ARCHITECTURE = "seed000-cnn-v1"

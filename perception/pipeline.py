@@ -17,8 +17,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import RGBDFrame
-from drivers.params import StrictParams
+from core import RGBDFrame
+from core.params import StrictParams
 from perception.background import BackgroundError, BackgroundModel, BackgroundParams
 from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
 from perception.geometry import grasp_poses

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import RGBDFrame
+from core import RGBDFrame
 from perception.features import grasp_patches, standardise
 from perception.types import GraspRect, Region
 

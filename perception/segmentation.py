@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.params import StrictParams
+from core.params import StrictParams
 
 Mask = npt.NDArray[np.bool_]
 KERNEL_3X3 = np.ones((3, 3), np.uint8)

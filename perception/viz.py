@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import RGBDFrame
+from core import RGBDFrame
 from perception.types import Detection, GraspRect
 
 GREEN, BLUE, RED, YELLOW, WHITE = (60, 200, 60), (255, 140, 0), (40, 40, 230), (0, 230, 255), (255, 255, 255)

@@ -1,4 +1,4 @@
-"""The layering rules of DESIGN.md section 2, checked on the source."""
+"""The layering rules of DESIGN.md section 2 (drawn in docs/architecture.md), checked on the source."""
 
 from __future__ import annotations
 
@@ -8,6 +8,16 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
+PACKAGES = ("core", "perception", "motion", "drivers", "cell")
+# Which of the project's packages each package may import; the leaf imports none of them.
+MAY_IMPORT = {
+    "core": (),
+    "perception": ("core",),
+    "motion": ("core",),
+    "drivers": ("core", "motion"),  # robot models, kinematics and the brake's trajectory
+    "cell": PACKAGES,
+}
+SIMULATOR = ("pybullet", "pybullet_data")
 
 
 def imports_of(path: Path) -> set[str]:
@@ -16,40 +26,38 @@ def imports_of(path: Path) -> set[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module:
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names.add(node.module)
     return names
 
 
-def modules(package: str) -> list[Path]:
-    return sorted((REPO / package).rglob("*.py"))
-
-
-def offending(package: str, banned: tuple[str, ...], allowed_files: tuple[str, ...] = ()) -> list[str]:
+def imported(package: str, banned: tuple[str, ...], outside: str | None = None) -> list[str]:
+    """Imports of ``banned`` modules by ``package``'s files (not counting those under ``outside``)."""
     bad = []
-    for path in modules(package):
-        if path.name in allowed_files:
+    for path in sorted((REPO / package).rglob("*.py")):
+        if outside is not None and path.is_relative_to(REPO / outside):
             continue
-        for name in imports_of(path):
-            if any(name == b or name.startswith(b + ".") for b in banned):
-                bad.append(f"{path.relative_to(REPO)} imports {name}")
+        bad += [
+            f"{path.relative_to(REPO)} imports {name}"
+            for name in imports_of(path)
+            if any(name == b or name.startswith(b + ".") for b in banned)
+        ]
     return bad
 
 
-@pytest.mark.parametrize("package", ["perception", "motion"])
-def test_pure_packages_do_not_import_the_simulator(package: str) -> None:
-    assert offending(package, ("pybullet", "pybullet_data", "drivers.sim")) == []
+@pytest.mark.parametrize("package", PACKAGES)
+def test_each_package_imports_only_the_layers_below_it(package: str) -> None:
+    banned = tuple(p for p in PACKAGES if p != package and p not in MAY_IMPORT[package])
+    assert imported(package, banned) == []
 
 
-def test_drivers_do_not_import_the_controller() -> None:
-    assert offending("drivers", ("cell",)) == []
+def test_only_the_sim_drivers_import_the_simulator() -> None:
+    for package in PACKAGES:
+        assert imported(package, SIMULATOR, outside="drivers/sim") == []
 
 
-def test_controller_reaches_the_simulator_only_from_its_sim_tools() -> None:
-    # sim_tools.py holds the sim-only commands (world show, detect, benchmarks, record, dataset);
-    # the scenario runner fills scenes, journals ground truth and applies suites to sim configs
-    # (scenario.py, scenario_suite.py). The controller modules go through drivers.base and the
-    # registry.
-    assert offending("cell", ("pybullet", "pybullet_data")) == []
-    sim_side = ("sim_tools.py", "scenario.py", "scenario_suite.py")
-    assert offending("cell", ("drivers.sim",), allowed_files=sim_side) == []
+def test_only_the_lab_reaches_the_sim_drivers() -> None:
+    # The controller talks to hardware through drivers.base and the registry; the scenario runner,
+    # the scorer's journals and the sim experiment tools live in cell/lab/.
+    assert imported("cell", ("drivers.sim",), outside="cell/lab") == []
+    assert imported("drivers", ("drivers.sim",), outside="drivers/sim") == []

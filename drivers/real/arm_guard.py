@@ -17,10 +17,11 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field, model_validator
 
-from drivers.base import Arm, ArmModel, JointLimits, JointState, JointTrajectory
-from drivers.errors import DriverError
-from drivers.params import StrictParams
-from drivers.transforms import T_from_xyz_rpy
+from core import ArmModel, JointLimits, JointState, JointTrajectory
+from core.errors import DriverError
+from core.params import StrictParams
+from core.transforms import T_from_xyz_rpy
+from drivers.base import Arm
 from motion.kinematics import ArmKinematics
 from motion.robots import RobotSpec
 from motion.urdf import arm_model

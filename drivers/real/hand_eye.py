@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.params import StrictParams
-from drivers.transforms import T_from_xyz_rpy
+from core.params import StrictParams
+from core.transforms import T_from_xyz_rpy
 
 FloatArray = npt.NDArray[np.float64]
 Vec3 = tuple[float, float, float]

@@ -16,9 +16,10 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import Field
 
-from drivers.base import Camera, CameraIntrinsics, RGBDFrame
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import CameraIntrinsics, RGBDFrame
+from core.errors import DriverError
+from core.params import StrictParams
+from drivers.base import Camera
 from drivers.real.arm_guard import SerialWorker
 from drivers.real.hand_eye import HandEyeParams, depth_to_metres
 from drivers.registry import DriverContext

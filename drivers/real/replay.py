@@ -22,9 +22,10 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from drivers.base import Camera, CameraIntrinsics, RGBDFrame
-from drivers.errors import ConfigError, DriverError
-from drivers.params import StrictParams
+from core import CameraIntrinsics, RGBDFrame
+from core.errors import ConfigError, DriverError
+from core.params import StrictParams
+from drivers.base import Camera
 from drivers.real.hand_eye import PoseXyzRpy
 from drivers.registry import DriverContext
 

@@ -22,9 +22,10 @@ from typing import Any, ClassVar
 
 from pydantic import Field
 
-from drivers.base import Gripper, GripResult
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import GripResult
+from core.errors import DriverError
+from core.params import StrictParams
+from drivers.base import Gripper
 from drivers.registry import DriverContext
 
 log = logging.getLogger(__name__)

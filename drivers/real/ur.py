@@ -28,14 +28,9 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import (
-    ExecutionOutcome,
-    ExecutionResult,
-    JointState,
-    JointTrajectory,
-)
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import ExecutionOutcome, ExecutionResult, JointState, JointTrajectory
+from core.errors import DriverError
+from core.params import StrictParams
 from drivers.real.arm_guard import GuardedArm, GuardedArmParams, SerialWorker
 from drivers.registry import DriverContext
 from drivers.vendor import VendorModule

@@ -30,16 +30,10 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import (
-    ExecutionOutcome,
-    ExecutionResult,
-    Gripper,
-    GripResult,
-    JointState,
-    JointTrajectory,
-)
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import ExecutionOutcome, ExecutionResult, GripResult, JointState, JointTrajectory
+from core.errors import DriverError
+from core.params import StrictParams
+from drivers.base import Gripper
 from drivers.real.arm_guard import GuardedArm, GuardedArmParams, SerialWorker, WorkspaceBox
 from drivers.registry import DriverContext
 from drivers.vendor import VendorModule

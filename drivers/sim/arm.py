@@ -15,20 +15,14 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from drivers.base import (
-    Arm,
-    ArmModel,
-    ExecutionOutcome,
-    ExecutionResult,
-    JointState,
-    JointTrajectory,
-)
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import ArmModel, ExecutionOutcome, ExecutionResult, JointState, JointTrajectory
+from core.errors import DriverError
+from core.params import StrictParams
+from core.transforms import T_from_xyz_rpy, quat_xyzw_from_R
+from drivers.base import Arm
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.world import SimWorld, sim_world_of
-from drivers.transforms import T_from_xyz_rpy, quat_xyzw_from_R
 from motion.robots import RobotSpec, robot_spec
 from motion.trajectory import joint_move
 from motion.urdf import arm_model

@@ -15,14 +15,15 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import Camera, CameraIntrinsics, RGBDFrame
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import CameraIntrinsics, RGBDFrame
+from core.errors import DriverError
+from core.params import StrictParams
+from core.transforms import T_from_xyz_rpy
+from drivers.base import Camera
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.noise import KinectNoiseParams, apply_kinect_noise
 from drivers.sim.world import SimWorld, sim_world_of
-from drivers.transforms import T_from_xyz_rpy
 
 log = logging.getLogger(__name__)
 

@@ -11,9 +11,10 @@ from typing import Any, ClassVar
 import numpy as np
 from pydantic import Field
 
-from drivers.base import Gripper, GripResult
-from drivers.errors import DriverError
-from drivers.params import StrictParams
+from core import GripResult
+from core.errors import DriverError
+from core.params import StrictParams
+from drivers.base import Gripper
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.world import SimWorld, sim_world_of

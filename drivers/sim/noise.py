@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from drivers.base import CameraIntrinsics
-from drivers.params import StrictParams
+from core import CameraIntrinsics
+from core.params import StrictParams
 
 DISPARITY_SLOPE = -0.0030711  # [1/m per raw unit], libfreenect glpclview.c
 DISPARITY_OFFSET = 3.3309495  # [1/m]

@@ -26,7 +26,7 @@ import numpy as np
 import pybullet_data
 from pydantic import Field, model_validator
 
-from drivers.params import StrictParams
+from core.params import StrictParams
 from drivers.sim.objects import ObjectClass, ObjectSpec, random_colour
 
 EntryKind = Literal["box", "cylinder", "sphere", "pybullet_data", "urdf", "mesh"]

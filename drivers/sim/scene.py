@@ -12,11 +12,11 @@ from typing import Literal
 
 import numpy as np
 
-from drivers.errors import DriverError
+from core.errors import DriverError
+from core.transforms import R_from_rpy, quat_xyzw_from_R
 from drivers.sim.object_set import draw_object
 from drivers.sim.objects import ObjectSpec, sample_object
 from drivers.sim.world import SceneParams, SimWorld
-from drivers.transforms import R_from_rpy, quat_xyzw_from_R
 
 log = logging.getLogger(__name__)
 

@@ -18,10 +18,10 @@ import numpy as np
 import pybullet_data
 from pydantic import Field
 
+from core.errors import ConfigError, DriverError
+from core.layout import BinParams, CellLayout
+from core.params import StrictParams
 from drivers.base import World
-from drivers.errors import ConfigError, DriverError
-from drivers.layout import BinParams, CellLayout
-from drivers.params import StrictParams
 from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.ground_truth import GroundTruth

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import itertools
 import json
 import queue
@@ -14,12 +13,17 @@ import zenoh
 
 from cell.bus import BusParams, CellBus
 from cell.bus_link import BusLink
-from cell.journal import read_journal
+from cell.events import AttemptEnded
 from cell.monitor import open_session, send_command
-from tests.cell.fakes import FakeBin
-from tests.cell.test_controller import THREE_BOXES, make
+from tests.cell.fakes import THREE_BOXES, FakeCell, make_cell
 
 PORTS = itertools.count(17600)
+
+
+def connect(cell: FakeCell, bus: CellBus) -> BusLink:
+    link = BusLink(bus, cell.events, cell.journal)
+    link.connect(cell.controller)
+    return link
 
 
 def bus_for(tmp_path: Path, **params: object) -> tuple[CellBus, str]:
@@ -30,7 +34,7 @@ def bus_for(tmp_path: Path, **params: object) -> tuple[CellBus, str]:
 
 def test_a_monitor_gets_every_state_in_order_and_the_final_metrics(tmp_path: Path) -> None:
     bus, endpoint = bus_for(tmp_path, subscriber_wait_s=5.0)
-    controller, _, _, bin_, journal = make(tmp_path)
+    cell = make_cell(tmp_path)
     inbox: queue.Queue[dict] = queue.Queue()
 
     async def run() -> None:
@@ -41,11 +45,11 @@ def test_a_monitor_gets_every_state_in_order_and_the_final_metrics(tmp_path: Pat
             "pickcell/bus-test/**", lambda s: inbox.put(json.loads(s.payload.to_bytes()))
         )
         await opening
-        link = BusLink(bus, journal)
-        link.connect(controller)
-        await controller.calibrate()
-        bin_.boxes = list(THREE_BOXES)
-        await controller.run_scene(0)
+        link = connect(cell, bus)
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        await cell.controller.run_scene(0)
         await link.close()
         await asyncio.sleep(0.5)
         sub.undeclare()
@@ -57,8 +61,7 @@ def test_a_monitor_gets_every_state_in_order_and_the_final_metrics(tmp_path: Pat
     while not inbox.empty():
         messages.append(inbox.get())
     received = [m["state"] for m in messages if m["kind"] == "state"]
-    journaled = [r["state"] for r in read_journal(journal.path) if r["kind"] == "state"]
-    assert received == journaled
+    assert received == cell.states()
     assert all(m["schema"] == 1 and "wall_time" in m for m in messages)
     final = [m for m in messages if m["kind"] == "metrics" and m.get("final")]
     assert final and final[-1]["attempts"] == 3 and final[-1]["successes"] == 3
@@ -68,40 +71,44 @@ def test_a_monitor_gets_every_state_in_order_and_the_final_metrics(tmp_path: Pat
 
 def test_commands_take_effect_and_invalid_ones_change_nothing(tmp_path: Path) -> None:
     bus, endpoint = bus_for(tmp_path)
-    controller, _arm, _, bin_, journal = make(tmp_path)
+    cell = make_cell(tmp_path)
     replies: dict[str, dict | None] = {}
 
     async def run() -> None:
         await bus.open()
-        link = BusLink(bus, journal)
-        link.connect(controller)
-        await controller.calibrate()
+        link = connect(cell, bus)
+        await cell.start()
+        await cell.controller.calibrate()
         replies["resume_in_ready"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "resume")
-        replies["status_state"] = {"state": controller.state}
-        bin_.boxes = list(THREE_BOXES)
+        replies["status_state"] = {"state": cell.controller.state}
+        cell.bin.boxes = list(THREE_BOXES)
+        first = asyncio.Event()
+        moving_after_resume = asyncio.Event()
+        resumed = False
+        cell.on(AttemptEnded, lambda e: first.set() if e.record.index == 1 else None)
 
-        second = asyncio.Event()
+        async def slow_motion(n: int) -> None:
+            if resumed:  # the estop arrives while the arm is busy
+                moving_after_resume.set()
+                await asyncio.sleep(0.5)
+            else:
+                await asyncio.sleep(0.02)
 
-        async def on_attempt(record: object) -> None:
-            if record.index == 1:  # type: ignore[attr-defined]
-                replies["pause"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "pause")
-            if record.index == 2:  # type: ignore[attr-defined]
-                second.set()
-                await asyncio.sleep(0.5)  # the estop arrives while the cell is busy
-
-        async def operator() -> None:  # an outside client: resume the pause, then estop
-            while controller.state != "paused":
+        async def operator() -> None:  # an outside client: pause, resume, then estop
+            nonlocal resumed
+            await first.wait()
+            replies["pause"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "pause")
+            while cell.controller.state != "paused":
                 await asyncio.sleep(0.01)
+            resumed = True
             replies["resume"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "resume")
-            await second.wait()
+            await moving_after_resume.wait()
             replies["estop"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "estop")
 
-        controller.attempt_listeners.append(on_attempt)
-        resumer = asyncio.create_task(operator())
-        scene = asyncio.create_task(controller.run_scene(0))
-        with contextlib.suppress(asyncio.CancelledError):
-            await scene
-        await resumer
+        cell.arm.before_execute = slow_motion
+        client = asyncio.create_task(operator())
+        await cell.controller.run_scene(0)
+        await client
         await link.close()
         await bus.close()
 
@@ -116,9 +123,10 @@ def test_commands_take_effect_and_invalid_ones_change_nothing(tmp_path: Path) ->
     assert replies["pause"] is not None and replies["pause"]["accepted"]
     assert replies["resume"] is not None and replies["resume"]["accepted"]
     assert replies["estop"] is not None and replies["estop"]["accepted"]
-    states = [r["state"] for r in read_journal(journal.path) if r["kind"] == "state"]
+    assert replies["estop"]["state"] == "stopped"
+    states = cell.states()
     assert "paused" in states and states[-1] == "stopped"
-    assert controller.state == "stopped"
+    assert cell.controller.state == "stopped"
 
 
 def test_liveliness_shows_the_cell_appear_and_go(tmp_path: Path) -> None:
@@ -148,34 +156,28 @@ def test_liveliness_shows_the_cell_appear_and_go(tmp_path: Path) -> None:
 
 def test_the_controller_keeps_running_when_its_monitor_vanishes(tmp_path: Path) -> None:
     bus, endpoint = bus_for(tmp_path)
-    controller, _, _, bin_, journal = make(tmp_path)
+    cell = make_cell(tmp_path)
 
-    async def run() -> bool:
+    async def run() -> str:
         await bus.open()
         monitor = await asyncio.to_thread(open_session, [endpoint])
         monitor.declare_subscriber("pickcell/**", lambda s: None)
-        link = BusLink(bus, journal)
-        link.connect(controller)
-        await controller.calibrate()
-        bin_.boxes = list(THREE_BOXES)
-
-        async def drop_monitor(record: object) -> None:
-            if record.index == 1:  # type: ignore[attr-defined]
-                monitor.close()
-
-        controller.attempt_listeners.append(drop_monitor)
-        cleared = await controller.run_scene(0)
+        link = connect(cell, bus)
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        cell.on(AttemptEnded, lambda e: monitor.close() if e.record.index == 1 else None)
+        ending = await cell.controller.run_scene(0)
         await link.close()
         await bus.close()
-        return cleared
+        return ending
 
-    assert asyncio.run(run())
-    assert FakeBin is not None
+    assert asyncio.run(run()) == "cleared"
 
 
 def test_camera_images_are_published_as_jpeg_when_asked(tmp_path: Path) -> None:
     bus, endpoint = bus_for(tmp_path, subscriber_wait_s=5.0, camera_rate_hz=30.0)
-    controller, _, _, bin_, journal = make(tmp_path)
+    cell = make_cell(tmp_path)
     images: queue.Queue[bytes] = queue.Queue()
 
     async def run() -> None:
@@ -186,11 +188,11 @@ def test_camera_images_are_published_as_jpeg_when_asked(tmp_path: Path) -> None:
             "pickcell/bus-test/camera/rgb", lambda s: images.put(s.payload.to_bytes())
         )
         await opening
-        link = BusLink(bus, journal)
-        link.connect(controller)
-        await controller.calibrate()
-        bin_.boxes = list(THREE_BOXES[:1])
-        await controller.run_scene(0)
+        link = connect(cell, bus)
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES[:1])
+        await cell.controller.run_scene(0)
         await asyncio.sleep(0.3)
         await link.close()
         sub.undeclare()

@@ -9,7 +9,7 @@ import yaml
 
 from cell.cli import main
 from cell.config import load_config
-from drivers.errors import ConfigError
+from core.errors import ConfigError
 from tests.conftest import UR5_SIM
 
 

@@ -15,8 +15,9 @@ import pytest
 
 from cell.config import load_config
 from cell.hardware import build_drivers
-from drivers.base import Arm, Camera, Driver, ExecutionOutcome, Gripper, RGBDFrame
-from drivers.errors import DriverError
+from core import ExecutionOutcome, RGBDFrame
+from core.errors import DriverError
+from drivers.base import Arm, Camera, Driver, Gripper
 from drivers.real.azure_kinect import AzureKinectCamera, AzureKinectParams
 from drivers.real.realsense import RealSenseCamera, RealSenseParams
 from drivers.real.replay import ReplayCamera, ReplayParams, write_frame, write_manifest
@@ -36,6 +37,20 @@ HAND_EYE = {"hand_eye": {"xyz": [0.45, -0.25, 0.8], "rpy": [np.pi, 0.0, -np.pi /
 
 
 SIM_NEEDS = {"camera": ("world",), "arm": ("world",), "gripper": ("world", "arm")}
+IDENTITY = ("driver", "host", "serial", "source", "device_id")  # describe() says which device it is
+
+
+async def check_description(driver: Driver) -> None:
+    """``describe()`` names the device (what ``cell doctor`` prints): non-empty text values, an
+    identity among them, the configured host where the driver talks to one."""
+    details = await driver.describe()
+    assert details and all(isinstance(v, str) and v.strip() for v in details.values()), details
+    assert details.keys() & set(IDENTITY), details
+    host = getattr(getattr(driver, "params", None), "host", None)
+    if host is not None:
+        assert details["host"] == host
+    if "driver" in details:
+        assert details["driver"] == type(driver).__name__
 
 
 @contextlib.asynccontextmanager
@@ -116,7 +131,7 @@ def test_camera_contract(name: str, monkeypatch: pytest.MonkeyPatch, tmp_path: P
             for frame in (first, second):
                 check_frame(frame)
             assert second.seq == first.seq + 1 and second.timestamp >= first.timestamp
-            assert isinstance(await camera.describe(), dict)
+            await check_description(camera)
             await camera.shutdown()
             await camera.shutdown()  # idempotent
             assert not camera.ready
@@ -189,7 +204,7 @@ def test_arm_contract(name: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
             assert result.outcome is ExecutionOutcome.COMPLETED
             np.testing.assert_allclose(result.final_state.position, goal, atol=0.01)
             await arm.stop()  # idle: harmless
-            assert isinstance(await arm.describe(), dict)
+            await check_description(arm)
 
     asyncio.run(run())
 
@@ -234,7 +249,7 @@ def test_gripper_contract(name: str, monkeypatch: pytest.MonkeyPatch, tmp_path: 
             assert 0.0 <= grip.width <= 0.04 + 1e-6 and isinstance(grip.holding, bool)
             assert not grip.holding  # nothing between the fingers
             assert await gripper.width() == pytest.approx(grip.width, abs=0.002)
-            assert isinstance(await gripper.describe(), dict)
+            await check_description(gripper)
 
     asyncio.run(run())
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from drivers.errors import ConfigError
+from core.errors import ConfigError
 from drivers.registry import available_drivers, driver_class, parse_section
 from drivers.sim import SimKinectCamera, SimWorld
 
@@ -41,7 +41,7 @@ def third_party(tmp_path: Path) -> Iterator[str]:
         textwrap.dedent(
             """
             from drivers.base import Camera
-            from drivers.params import StrictParams
+            from core.params import StrictParams
 
             class AcmeParams(StrictParams):
                 serial: str

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cell.config import load_config
-from drivers.transforms import T_from_xyz_rpy
+from core.transforms import T_from_xyz_rpy
 from motion.errors import Unreachable
 from motion.ik import solve_top_down, top_down
 from motion.kinematics import ArmKinematics

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from drivers.base import CameraIntrinsics, RGBDFrame
-from drivers.transforms import T_from_xyz_rpy
+from core import CameraIntrinsics, RGBDFrame
+from core.transforms import T_from_xyz_rpy
 
 K = CameraIntrinsics(640, 480, 589.3, 589.3, 319.5, 239.5)
 FLOOR = 0.80

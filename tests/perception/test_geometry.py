@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drivers.base import CameraIntrinsics
+from core import CameraIntrinsics
 from drivers.sim import intrinsics_from_fov
 from perception.geometry import deproject, project
 

@@ -130,7 +130,7 @@ def test_background_from_nan_frames_is_unknown_not_foreground() -> None:
 
 
 def test_rgb_gmm_background_finds_a_coloured_object_and_refresh_forgets_it() -> None:
-    from drivers.base import RGBDFrame
+    from core import RGBDFrame
     from perception.background import BackgroundParams, RgbGmmBackground
     from tests.perception.synthetic import T_DOWN
 

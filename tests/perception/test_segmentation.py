@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drivers.base import RGBDFrame
+from core import RGBDFrame
 from perception.background import DepthBackground
 from perception.candidates import CandidateParams, frame_candidates
 from perception.gripper import GripperGeometry

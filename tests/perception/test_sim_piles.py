@@ -9,8 +9,8 @@ from __future__ import annotations
 import asyncio
 
 from cell.hardware import CellDrivers
+from cell.lab.coverage import coverage_summary, pile_coverage
 from drivers.sim import SimKinectCamera, SimWorld
-from drivers.sim.coverage import coverage_summary, pile_coverage
 from perception.pipeline import PerceptionParams
 
 SEEDS = range(12)  # about 95 visible objects: one object moves the figure by about 1 %

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cell.scenario_runner import rescore, run_suite
-from cell.scenario_suite import load_suite
+from cell.lab.scenario_runner import rescore, run_suite
+from cell.lab.scenario_suite import load_suite
 from tests.conftest import REPO
 
 SCENES = 6  # seeds 1000-1005 of configs/scenarios/clutter8.yaml; ~40 s on 2 cores

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drivers.base import Camera, RGBDFrame
-from drivers.errors import DriverError
+from core import RGBDFrame
+from core.errors import DriverError
+from drivers.base import Camera
 from drivers.real.azure_kinect import AzureKinectCamera, AzureKinectParams
 from drivers.real.realsense import RealSenseCamera, RealSenseParams
 from drivers.real.replay import ReplayCamera, ReplayParams

@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from cell.config import load_config
-from drivers.errors import ConfigError
+from core.errors import ConfigError
 from tests.conftest import REPO
 
 DRIVER_SECTIONS = ("world", "camera", "arm", "gripper")

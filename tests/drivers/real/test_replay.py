@@ -12,8 +12,8 @@ import yaml
 from cell.cli import main
 from cell.config import load_config
 from cell.hardware import build_drivers, connected
-from drivers.base import RGBDFrame
-from drivers.errors import ConfigError, DriverError
+from core import RGBDFrame
+from core.errors import ConfigError, DriverError
 from drivers.real.replay import ReplayCamera, ReplayParams, read_frame
 from perception.background import make_background
 from perception.pipeline import GraspDetector, PerceptionParams

@@ -6,7 +6,7 @@ import asyncio
 
 import pytest
 
-from drivers.errors import DriverError
+from core.errors import DriverError
 from drivers.real.robotiq import RobotiqGripper, RobotiqParams
 from tests.drivers.real.robotiq_server import Fake2F85, RobotiqServer
 

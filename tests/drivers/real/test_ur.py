@@ -9,20 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cell.controller import CellFault, Controller
-from cell.controller_params import ControllerParams
-from cell.hardware import CellDrivers
-from cell.journal import Journal, read_journal
-from drivers.base import ExecutionOutcome, JointTrajectory
-from drivers.errors import DriverError
-from drivers.layout import CellLayout
+from cell.executive.controller import CellFault
+from core import ExecutionOutcome, JointTrajectory
+from core.errors import DriverError
 from drivers.real.ur import UrArm, UrArmParams
-from motion.plan import PlanParams
 from motion.robots import robot_spec
 from motion.trajectory import joint_move
-from perception.pipeline import PerceptionParams
-from tests.cell.fakes import FakeBin, FakeCamera, FakeGripper, FakeWorld
-from tests.cell.test_controller import THREE_BOXES
+from tests.cell.fakes import THREE_BOXES, make_cell
 from tests.drivers.real.fake_rtde import FakeUrRobot, install
 
 SPEC = robot_spec("ur5")
@@ -165,29 +158,20 @@ def test_an_unreachable_robot_is_a_clear_driver_error(robot: FakeUrRobot) -> Non
 def test_a_disconnect_mid_pick_puts_the_cell_in_fault_with_the_arm_stopped(
     robot: FakeUrRobot, tmp_path: Path
 ) -> None:
-    world = FakeWorld()
-    bin_ = FakeBin([])
-    ur = arm(speed_scaling=1.0)
-    drivers = CellDrivers(FakeCamera(bin_, world), world, ur, FakeGripper(bin_, world))
-    journal = Journal(tmp_path / "journal.jsonl")
-    controller = Controller(
-        "ur-test", drivers, CellLayout(), PerceptionParams(), PlanParams(), ControllerParams(), journal
-    )
+    cell = make_cell(tmp_path, arm=arm(speed_scaling=1.0))
 
     async def run() -> None:
-        for d in drivers.all():
-            await d.setup()
+        await cell.start()
         try:
-            await controller.calibrate()
-            bin_.boxes = list(THREE_BOXES)
+            await cell.controller.calibrate()
+            cell.bin.boxes = list(THREE_BOXES)
             robot.disconnect_after_servos = robot.servos + 200
-            await controller.run_scene(0)
+            await cell.controller.run_scene(0)
         finally:
-            for d in reversed(drivers.all()):
-                await d.shutdown()
+            await cell.arm.shutdown()
 
     with pytest.raises(CellFault, match=r"connection to 10\.0\.0\.2 lost"):
         asyncio.run(run())
-    assert controller.state == "fault"
-    faults = [r for r in read_journal(journal.path) if r["kind"] == "fault"]
-    assert faults and "lost" in faults[0]["error"]
+    assert cell.controller.state == "fault"
+    (fault,) = cell.records("fault")
+    assert "lost" in fault["error"]

@@ -9,8 +9,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from drivers.base import ExecutionOutcome, JointTrajectory
-from drivers.errors import DriverError
+from core import ExecutionOutcome, JointTrajectory
+from core.errors import DriverError
 from drivers.real.yumi import YumiArm, YumiArmParams, YumiGripper, YumiGripperParams, from_egm_degrees
 from motion.robots import robot_spec
 from motion.trajectory import joint_move

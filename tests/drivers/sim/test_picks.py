@@ -12,9 +12,9 @@ import pytest
 
 from cell.config import load_config
 from cell.hardware import CellDrivers, build_drivers
-from drivers.base import ExecutionOutcome, ExecutionResult, JointTrajectory
+from cell.lab.pick_demo import PickDemo, grid_poses
+from core import ExecutionOutcome, ExecutionResult, JointTrajectory
 from drivers.sim.arm import SimArm
-from drivers.sim.pick_demo import PickDemo, grid_poses
 from motion.errors import PlanCollision, Unreachable
 from motion.plan import plan_pick
 from motion.trajectory import joint_move

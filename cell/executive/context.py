@@ -1,0 +1,146 @@
+"""What skills read and write while a scene runs: frames, detections, the attempt, the memory.
+
+One :class:`SceneContext` per scene; one :class:`Attempt` from planning to its verdict. Skills
+hand work to each other only through these (the machine decides who runs next), so every field
+says whose it is.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from dataclasses import dataclass, field
+
+from cell.executive.commands import CommandInbox
+from cell.executive.rig import Rig
+from cell.records import AttemptRecord
+from core import CellError, RGBDFrame, StepName
+from motion.plan import PickPlan, Step
+from perception.types import Detection, GraspPose
+
+
+@dataclass(frozen=True)
+class Perceived:
+    """A frame and its detection.
+
+    Attributes:
+        perception_ms: Compute time of the detection [ms].
+        wait_s: How long the arm stood still for this detection [s]: all of it when perceived
+            with the arm at rest, what was left of it when perceived during the transfer.
+    """
+
+    frame: RGBDFrame
+    detection: Detection
+    perception_ms: float
+    wait_s: float
+
+
+@dataclass
+class PerceptionJob:
+    """A frame captured while the arm moved, perceived in an executor meanwhile.
+
+    Attributes:
+        t_capture: Drivers' clock at the capture [s].
+        wall: Wall-clock [start, end] of the perception [s] (end 0 until done).
+    """
+
+    frame: RGBDFrame
+    t_capture: float
+    future: asyncio.Future[tuple[Detection, float]]
+    wall: list[float] = field(default_factory=lambda: [time.time(), 0.0])
+
+
+@dataclass
+class FailureMemory:
+    """Grasps that failed in this scene; perception skips grasps near them (``avoid``)."""
+
+    grasps: list[GraspPose] = field(default_factory=list)
+
+    def add(self, *grasps: GraspPose) -> None:
+        self.grasps.extend(grasps)
+
+
+@dataclass
+class Attempt:
+    """One attempt, from the frame it plans from to its verdict.
+
+    Attributes:
+        steps: The plan's steps as executed (transfer or retreat cut where the arm leaves the
+            camera's view).
+        capture_at: The step before which the next frame is captured during the motion (None:
+            capture with the arm back at observe).
+        held_before_release: The gripper still held something when the arm reached the place bin.
+        recovery: Names of the recovery skills run after a failure, in order.
+    """
+
+    record: AttemptRecord
+    perceived: Perceived
+    grasp: GraspPose | None = None
+    plan: PickPlan | None = None
+    steps: list[Step] = field(default_factory=list)
+    capture_at: StepName | None = None
+    held_before_release: bool = False
+
+    @property
+    def judged(self) -> bool:
+        """A verdict is in (a failure seen before the next frame, or the verification's)."""
+        return self.record.failure is not None or self.record.success
+
+    def required_plan(self) -> PickPlan:
+        """Raises:
+        CellError: A skill that needs the plan ran before planning succeeded (a table error)."""
+        if self.plan is None or self.grasp is None:
+            raise CellError(f"attempt {self.record.index}: no plan to execute")
+        return self.plan
+
+
+@dataclass
+class SceneContext:
+    """One scene: its counters, the latest perception and the attempt in progress.
+
+    Attributes:
+        frame: The last frame captured and not yet perceived.
+        job: A frame captured during the motion, being perceived.
+        perceived: The latest frame with its detection.
+        attempt: The attempt in progress (planned, executing, or waiting for its verification).
+        attempts: Attempts begun in this scene.
+        consecutive_failures: Failed attempts since the last success (the stop rule counts them).
+        empty_frames: Frames in a row that showed no object.
+    """
+
+    scene: int
+    t_start: float
+    wall0: float = field(default_factory=time.perf_counter)
+    memory: FailureMemory = field(default_factory=FailureMemory)
+    frame: RGBDFrame | None = None
+    job: PerceptionJob | None = None
+    perceived: Perceived | None = None
+    attempt: Attempt | None = None
+    attempts: int = 0
+    consecutive_failures: int = 0
+    empty_frames: int = 0
+    cleared: bool = False
+
+    def current_attempt(self) -> Attempt:
+        """Raises:
+        CellError: No attempt is in progress (a table error)."""
+        if self.attempt is None:
+            raise CellError(f"scene {self.scene}: no attempt in progress")
+        return self.attempt
+
+
+@dataclass
+class SkillContext:
+    """Everything a skill may use: the rig, the operator's pending commands, and the scene."""
+
+    rig: Rig
+    inbox: CommandInbox
+    scene_or_none: SceneContext | None = None
+
+    @property
+    def scene(self) -> SceneContext:
+        """Raises:
+        CellError: The skill runs outside a scene (a table error)."""
+        if self.scene_or_none is None:
+            raise CellError(f"{self.rig.cell_id}: no scene is running")
+        return self.scene_or_none

@@ -1,0 +1,61 @@
+"""Skills by name, for the config's ``controller.recovery``.
+
+A name is a built-in skill (``open_gripper``, ``retract``, ``return_to_observe``), a skill another
+package registers in the ``pickcell.skills`` entry-point group, or ``package.module:Class`` for a
+skill class of your own. A skill class is built without arguments.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+from collections.abc import Mapping, Sequence
+
+from cell.executive.skill import Skill
+from cell.executive.skills.recover import OpenGripper, Retract, ReturnToObserve
+from core import FailureKind
+
+ENTRY_POINT_GROUP = "pickcell.skills"
+BUILT_IN: dict[str, type[Skill]] = {s.name: s for s in (OpenGripper, Retract, ReturnToObserve)}
+
+
+def skill_class(name: str) -> type[Skill]:
+    """The skill class a config name refers to.
+
+    Raises:
+        ValueError: Unknown name, a module that does not import, or not a Skill subclass (the
+            config loader turns it into a ConfigError naming the key).
+    """
+    if name in BUILT_IN:
+        return BUILT_IN[name]
+    found: object = None
+    if ":" in name:
+        module_name, _, attr = name.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:
+            raise ValueError(f"skill {name!r}: module {module_name!r} does not import ({exc})") from None
+        found = getattr(module, attr, None)
+        if found is None:
+            raise ValueError(f"skill {name!r}: {module_name} has no {attr!r}")
+    else:
+        entry = {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}.get(name)
+        if entry is None:
+            known = ", ".join(sorted(BUILT_IN))
+            raise ValueError(f"unknown skill {name!r} (built in: {known}; or package.module:Class)")
+        found = entry.load()
+    if not (isinstance(found, type) and issubclass(found, Skill)):
+        raise ValueError(f"skill {name!r} is not a Skill subclass")
+    return found
+
+
+def recovery_chains(config: Mapping[FailureKind, Sequence[str]]) -> dict[FailureKind, list[Skill]]:
+    """Each failure kind's recovery skills, built from their names (each named as the config does)."""
+    chains: dict[FailureKind, list[Skill]] = {}
+    for kind, names in config.items():
+        chains[kind] = []
+        for name in names:
+            skill = skill_class(name)()
+            skill.name = name
+            chains[kind].append(skill)
+    return chains

@@ -1,0 +1,101 @@
+"""What the skills act on: the cell's devices, its models and clock, and what calibration learnt.
+
+The rig holds only what real hardware would give the controller (DESIGN.md section 3): the
+drivers behind their interfaces, the robot's kinematics and the cell's collision model, and the
+background and camera view measured during calibration. Never ground truth.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cell.camera_view import CameraView
+from cell.controller_params import ControllerParams
+from cell.events import EventStream
+from cell.executive.steps import joint_move_to
+from core import CellError, CellLayout, DriverError, ExecutionOutcome, FloatArray
+from drivers.base import Arm, Camera, Gripper, World
+from motion.collision import CellCollisionModel
+from motion.kinematics import ArmKinematics
+from motion.plan import PlanParams
+from perception.background import BackgroundModel
+from perception.pipeline import GraspDetector, PerceptionParams
+
+# An object is held while the fingers stay this far open beyond fully closed [m]: less is
+# the fingers' own compliance and the width sensor's noise.
+HOLD_MARGIN_M = 0.003
+# Release height above the place bin's floor [m] (the plan adds its place height above this).
+PLACE_ABOVE_FLOOR_M = 0.04
+
+
+@dataclass
+class Calibration:
+    """What calibration measured: the empty bin's background and the camera's view of the bin."""
+
+    background: BackgroundModel
+    detector: GraspDetector
+    view: CameraView
+
+
+@dataclass
+class Rig:
+    """The devices and models one controller works with; skills share it."""
+
+    cell_id: str
+    arm: Arm
+    gripper: Gripper
+    camera: Camera
+    world: World | None
+    kin: ArmKinematics
+    collision: CellCollisionModel
+    layout: CellLayout
+    perception: PerceptionParams
+    motion: PlanParams
+    params: ControllerParams
+    events: EventStream
+    calibration: Calibration | None = None
+
+    def now(self) -> float:
+        """The drivers' clock [s]: the sim clock in simulation, monotonic time on hardware."""
+        return self.world.now if self.world is not None else time.monotonic()
+
+    def charge(self, seconds: float) -> None:
+        """The arm stood still ``seconds`` [s] (compute); in fast sim, let that time pass."""
+        if self.world is not None and seconds > 0:
+            self.world.charge(seconds)
+
+    @property
+    def calibrated(self) -> Calibration:
+        """Raises:
+        CellError: The cell has not been calibrated yet."""
+        if self.calibration is None:
+            raise CellError(f"{self.cell_id}: not calibrated")
+        return self.calibration
+
+    @property
+    def place_position(self) -> FloatArray:
+        """Where the TCP releases an object, before the plan's place height [m], world."""
+        b = self.layout.place_bin
+        return np.array([*b.center, b.floor_thickness + PLACE_ABOVE_FLOOR_M])
+
+    async def holding(self) -> bool:
+        """Do the fingers stand open on something (from the gripper's width alone)?"""
+        width = await self.gripper.width()
+        return bool(width > self.kin.spec.gripper.closed_width_m + HOLD_MARGIN_M)
+
+    async def move_to_observe(self) -> None:
+        """Joint move to the observe pose (out of the camera's view); nothing if already there.
+
+        Raises:
+            DriverError: The move did not complete.
+        """
+        q = (await self.arm.joint_state()).position
+        observe = np.array(self.kin.spec.observe)
+        if np.abs(q - observe).max() < 1e-3:
+            return
+        result = await self.arm.execute(joint_move_to(self.kin, self.motion, q, observe, "to_observe"))
+        if result.outcome is not ExecutionOutcome.COMPLETED:
+            raise DriverError(self.arm.name, f"return to observe ended {result.outcome.value}")

@@ -1,0 +1,30 @@
+"""``calibrating``: the arm to observe, the empty bin's background from a few frames."""
+
+from __future__ import annotations
+
+from cell.camera_view import CameraView, pick_bin_roi
+from cell.events import Calibrated
+from cell.executive.context import SkillContext
+from cell.executive.rig import Calibration
+from cell.executive.skill import Skill
+from cell.executive.table import Outcome
+from perception.background import make_background
+from perception.pipeline import GraspDetector
+
+
+class Calibrate(Skill):
+    name = "calibrate"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        rig = ctx.rig
+        await rig.move_to_observe()
+        frames = []
+        for _ in range(rig.params.background_frames):
+            frames.append(await rig.camera.capture())
+            rig.charge(rig.params.camera_frame_s)
+        background = make_background(frames, rig.perception.background)
+        detector = GraspDetector(rig.perception, background)
+        detector.roi = pick_bin_roi(rig.layout, frames[0])
+        rig.calibration = Calibration(background, detector, CameraView.of(rig.layout, frames[0]))
+        rig.events.emit(Calibrated(len(frames), rig.now()))
+        return Outcome.CALIBRATED

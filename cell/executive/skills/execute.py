@@ -1,0 +1,77 @@
+"""``executing_<phase>``: run the plan's steps of one phase, checking the grip as it goes.
+
+Closing on nothing fails the attempt (``empty_grasp``), so does losing the object during the
+lift (``slip``); both are judged from the gripper's width alone. Where the plan says the arm has
+left the camera's view, the next frame is captured and perceived while the arm moves on.
+"""
+
+from __future__ import annotations
+
+import time
+
+from cell.executive.context import SkillContext
+from cell.executive.skill import Skill
+from cell.executive.skills.perceive import start_job
+from cell.executive.steps import run_step
+from cell.executive.table import Outcome
+from core import PHASE_OF_STEP, DriverError, ExecutionOutcome, FailureKind, Phase, StepName
+
+DONE: dict[Phase, Outcome] = {
+    Phase.APPROACH: Outcome.REACHED,
+    Phase.GRASP: Outcome.CLOSED,
+    Phase.LIFT: Outcome.LIFTED,
+    Phase.TRANSFER: Outcome.ARRIVED,
+    Phase.PLACE: Outcome.RELEASED,
+    Phase.RETREAT: Outcome.RETREATED,
+}
+TRANSFER_STEPS = (StepName.TRANSFER, StepName.TRANSFER_OUT)
+
+
+class ExecutePhase(Skill):
+    """The steps of one phase of the attempt's plan."""
+
+    def __init__(self, phase: Phase) -> None:
+        self.phase = phase
+        self.name = f"execute_{phase.value}"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        attempt = scene.current_attempt()
+        record = attempt.record
+        for step in attempt.steps:
+            name = StepName(step.name)
+            if PHASE_OF_STEP[name] is not self.phase:
+                continue
+            if name is StepName.RELEASE:
+                attempt.held_before_release = await rig.holding()
+            if name is attempt.capture_at and scene.job is None:
+                # The arm has left the camera's view: capture now, perceive while the arm goes on.
+                frame = await rig.camera.capture()
+                rig.charge(rig.params.camera_frame_s)
+                scene.job = start_job(rig, frame, scene.memory)
+                record.windows["next_perception_wall"] = scene.job.wall
+            if name in TRANSFER_STEPS:
+                record.windows.setdefault("transfer_wall", [time.time(), 0.0])
+            run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+            if name in TRANSFER_STEPS:
+                record.windows["transfer_wall"][1] = time.time()
+            record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
+            if step.trajectory is not None:
+                record.motion_s += run.duration_s
+            if run.grip is not None:
+                record.grip_width_m = run.grip.width
+            if run.outcome is not ExecutionOutcome.COMPLETED:
+                raise DriverError(rig.arm.name, f"step {step.name} ended {run.outcome.value}")
+            if name is StepName.CLOSE and not (run.grip is not None and run.grip.holding):
+                return self._failed(ctx, FailureKind.EMPTY_GRASP, "fingers closed on nothing")
+            if name is StepName.LIFT and not await rig.holding():
+                return self._failed(ctx, FailureKind.SLIP, "lost the object while lifting")
+        return DONE[self.phase]
+
+    @staticmethod
+    def _failed(ctx: SkillContext, kind: FailureKind, detail: str) -> Outcome:
+        attempt = ctx.scene.current_attempt()
+        attempt.record.failure, attempt.record.detail = kind, detail
+        if attempt.grasp is not None:
+            ctx.scene.memory.add(attempt.grasp)
+        return Outcome.FAILED

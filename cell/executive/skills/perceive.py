@@ -1,0 +1,102 @@
+"""``capturing`` and ``detecting``: take a frame, perceive it, and say what the frame shows.
+
+Perception runs in an executor (NumPy, OpenCV and torch release the GIL) and its compute time is
+charged to the drivers' clock: the arm stands still for it. A frame captured during the transfer
+(``PerceptionJob``) is already being perceived; detecting then waits only for what is left.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+from cell.events import Detected
+from cell.executive.context import FailureMemory, Perceived, PerceptionJob, SkillContext
+from cell.executive.rig import Rig
+from cell.executive.skill import Skill
+from cell.executive.table import Outcome
+from core import RGBDFrame
+from perception.types import Detection
+
+EMPTY_FRAMES_TO_CLEAR = 2  # a bin is cleared when this many frames in a row show no object
+
+
+async def perceive(rig: Rig, frame: RGBDFrame, memory: FailureMemory) -> tuple[Detection, float]:
+    """The frame's detection and its compute time [s] (CPU time of the worker thread: in fast sim
+    the physics steps compete for the GIL, which would inflate wall time; on hardware perception
+    has a core to itself)."""
+    detector = rig.calibrated.detector
+    avoid = list(memory.grasps)
+
+    def work() -> tuple[Detection, float]:
+        t0 = time.thread_time()
+        detection = detector.detect(frame, avoid)
+        return detection, time.thread_time() - t0
+
+    return await asyncio.get_running_loop().run_in_executor(None, work)
+
+
+def start_job(rig: Rig, frame: RGBDFrame, memory: FailureMemory) -> PerceptionJob:
+    """Perceive ``frame`` in the background while the arm moves on."""
+    job = PerceptionJob(frame, rig.now(), asyncio.ensure_future(perceive(rig, frame, memory)))
+    job.future.add_done_callback(lambda _: job.wall.__setitem__(1, time.time()))
+    return job
+
+
+class Capture(Skill):
+    name = "capture"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        if scene.job is None:  # else the frame was taken during the transfer
+            scene.frame = await rig.camera.capture()
+            rig.charge(rig.params.camera_frame_s)
+        return Outcome.CAPTURED
+
+
+class Detect(Skill):
+    name = "detect"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        if scene.job is not None:
+            job, scene.job = scene.job, None
+            detection, seconds = await job.future
+            # Perception began at the capture and needed its compute time; the arm waits only for
+            # what is left of it now. (Wall time of the overlap would mislead: fast sim runs the
+            # arm's seconds in milliseconds.)
+            wait = max(0.0, job.t_capture + seconds - rig.now())
+            perceived = Perceived(job.frame, detection, 1000 * seconds, wait)
+        else:
+            frame, scene.frame = scene.frame, None
+            if frame is None:
+                raise RuntimeError("detecting entered without a captured frame")
+            detection, seconds = await perceive(rig, frame, scene.memory)
+            wait = seconds
+            perceived = Perceived(frame, detection, 1000 * seconds, wait)
+        rig.charge(wait)
+        scene.perceived = perceived
+        rig.events.emit(Detected(perceived.frame, detection, perceived.perception_ms))
+        if scene.attempt is not None:
+            return Outcome.TO_VERIFY
+        return emptiness(ctx, detection, Outcome.DETECTED)
+
+
+def bin_empty(ctx: SkillContext, detection: Detection) -> bool:
+    """No region large enough to be an object (small leftovers are noise)."""
+    floor = ctx.rig.params.min_region_px_cleared
+    return not any(r.area >= floor for r in detection.regions)
+
+
+def emptiness(ctx: SkillContext, detection: Detection, otherwise: Outcome) -> Outcome:
+    """``cleared`` on the second empty frame in a row, ``looks_empty`` on the first (a small
+    object's blob can dip under the size floor in one noisy frame), else ``otherwise``."""
+    scene = ctx.scene
+    if not bin_empty(ctx, detection):
+        scene.empty_frames = 0
+        return otherwise
+    scene.empty_frames += 1
+    if scene.empty_frames >= EMPTY_FRAMES_TO_CLEAR:
+        scene.cleared = True
+        return Outcome.CLEARED
+    return Outcome.LOOKS_EMPTY

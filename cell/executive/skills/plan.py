@@ -1,0 +1,101 @@
+"""``planning``: the attempt begins; plan the best-ranked grasp that can be planned.
+
+The planner's refusals (unreachable, a collision in the cell model, a limit) are the attempt's
+failure when no grasp of the frame can be planned; planning time is charged to the clock.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections import Counter
+
+from cell.camera_view import split_for_capture
+from cell.events import AttemptStarted
+from cell.executive.context import Attempt, SkillContext
+from cell.executive.rig import Rig
+from cell.executive.skill import Skill
+from cell.executive.table import Outcome
+from cell.records import AttemptRecord
+from core import FailureKind
+from motion.errors import MotionError
+from motion.plan import PickPlan, plan_pick
+from perception.report import grasp_json
+from perception.types import Detection, GraspPose
+
+
+class PlanPick(Skill):
+    name = "plan"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        perceived = scene.perceived
+        if perceived is None:
+            raise RuntimeError("planning entered without a detection")
+        scene.attempts += 1
+        detection = perceived.detection
+        record = AttemptRecord(
+            scene.attempts,
+            perceived.frame.seq,
+            perception_ms=perceived.perception_ms,
+            wait_s=perceived.wait_s,
+            t_start=rig.now(),
+            rejected=rejection_counts(detection),
+        )
+        attempt = scene.attempt = Attempt(record, perceived)
+        rig.events.emit(AttemptStarted(scene.scene, record.index, perceived.frame, detection))
+        if not detection.grasps:
+            nan = record.rejected.get("nan_depth", 0)
+            only_nan = nan > 0 and nan == sum(record.rejected.values())
+            record.failure = FailureKind.NAN_DEPTH if only_nan else FailureKind.NO_FEASIBLE_GRASP
+            record.detail = detection.reason
+            return Outcome.FAILED
+        tries = detection.grasps[: rig.params.grasp_tries]
+        plan, grasp, failure = await plan_first(rig, tries)
+        if plan is None or grasp is None:
+            record.failure, record.detail = failure
+            scene.memory.add(*tries)
+            return Outcome.FAILED
+        attempt.plan, attempt.grasp = plan, grasp
+        record.grasp = grasp_json(grasp)
+        calibration = rig.calibrated
+        if rig.params.concurrency:
+            attempt.steps, attempt.capture_at = split_for_capture(
+                plan.steps, rig.kin, calibration.view, rig.params.arm_radius_m
+            )
+        else:
+            attempt.steps = list(plan.steps)
+        return Outcome.PLANNED
+
+
+async def plan_first(
+    rig: Rig, grasps: list[GraspPose]
+) -> tuple[PickPlan | None, GraspPose | None, tuple[FailureKind, str]]:
+    """The first of ``grasps`` that can be planned, with its plan; else the first refusal."""
+    q = (await rig.arm.joint_state()).position
+    first_failure: tuple[FailureKind, str] | None = None
+    for grasp in grasps:
+        t0 = time.perf_counter()
+        try:
+            plan = plan_pick(
+                rig.kin,
+                rig.collision,
+                q,
+                grasp.position,
+                grasp.yaw,
+                grasp.opening,
+                rig.place_position,
+                rig.motion,
+            )
+            return plan, grasp, (FailureKind.FAULT, "")
+        except MotionError as exc:
+            first_failure = first_failure or (exc.kind, str(exc))
+        finally:
+            rig.charge(time.perf_counter() - t0)
+        await asyncio.sleep(0)  # commands (an e-stop) are served between plans
+    return None, None, first_failure or (FailureKind.NO_FEASIBLE_GRASP, "no grasp to plan")
+
+
+def rejection_counts(detection: Detection) -> dict[str, int]:
+    """How many candidates each validation reason rejected."""
+    return dict(Counter(r.reason.value for r in detection.rejected))

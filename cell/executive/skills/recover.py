@@ -1,0 +1,68 @@
+"""``recovering``: after a failed attempt, the recovery skills configured for its failure kind.
+
+``controller.recovery`` maps a failure kind to skill names, run in order
+(``empty_grasp: [open_gripper, retract, return_to_observe]``); a kind without an entry needs
+nothing (the arm is already at observe after a planning failure). The skills below are the
+built-in ones; :mod:`cell.executive.registry` resolves names, including a user's own
+``module:Class``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from cell.executive.context import SkillContext
+from cell.executive.skill import Skill
+from cell.executive.steps import run_step
+from cell.executive.table import Outcome
+from core import FailureKind, StepName
+
+
+class Recover(Skill):
+    """Runs the recovery chain of the attempt's failure kind."""
+
+    name = "recover"
+
+    def __init__(self, chains: Mapping[FailureKind, Sequence[Skill]]) -> None:
+        self.chains = chains
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        record = ctx.scene.current_attempt().record
+        for skill in self.chains.get(record.failure, ()) if record.failure is not None else ():
+            record.recovery.append(skill.name)
+            await skill.run(ctx)
+        return Outcome.RECOVERED
+
+
+class OpenGripper(Skill):
+    """Open the fingers fully (let go of whatever they may hold)."""
+
+    name = "open_gripper"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        await ctx.rig.gripper.open(ctx.rig.kin.spec.gripper.max_width_m)
+        return Outcome.RECOVERED
+
+
+class Retract(Skill):
+    """Straight up out of the bin along the plan's lift (fingers low after an empty grasp)."""
+
+    name = "retract"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        rig, attempt = ctx.rig, ctx.scene.current_attempt()
+        if attempt.plan is not None:
+            await run_step(
+                attempt.plan.step(StepName.LIFT), rig.arm, rig.gripper, rig.params.grip_force_n, rig.now
+            )
+        return Outcome.RECOVERED
+
+
+class ReturnToObserve(Skill):
+    """Joint move back to the observe pose, out of the camera's view."""
+
+    name = "return_to_observe"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        await ctx.rig.move_to_observe()
+        return Outcome.RECOVERED

@@ -1,0 +1,65 @@
+"""``verifying``: judge the attempt with the frame after it, close it, apply the stop rule.
+
+A pick succeeded when the gripper still held something at the place bin, the surface under the
+grasp is now lower than the object was, and no other object left with it — all from sensors.
+Attempts that failed earlier (nothing to grasp, no plan, an empty grasp, a slip) keep their
+verdict; every attempt is closed here, after the next frame, so its cycle time includes the arm's
+wait for that frame.
+"""
+
+from __future__ import annotations
+
+from cell.camera_view import objects_gone, region_gone
+from cell.events import AttemptEnded
+from cell.executive.context import Attempt, Perceived, SkillContext
+from cell.executive.rig import Rig
+from cell.executive.skill import Skill
+from cell.executive.skills.perceive import emptiness
+from cell.executive.table import Outcome
+from core import FailureKind
+
+
+class Verify(Skill):
+    name = "verify"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        attempt = scene.current_attempt()
+        following = scene.perceived
+        if following is None:
+            raise RuntimeError("verifying entered without the next frame")
+        record = attempt.record
+        if not attempt.judged:
+            judge(rig, attempt, following)
+            if not record.success and attempt.grasp is not None:
+                scene.memory.add(attempt.grasp)
+        record.cycle_s = rig.now() - record.t_start
+        scene.attempt = None
+        rig.events.emit(AttemptEnded(scene.scene, record))
+        scene.consecutive_failures = 0 if record.success else scene.consecutive_failures + 1
+        if scene.consecutive_failures >= rig.params.max_consecutive_failures:
+            return Outcome.GAVE_UP
+        if scene.attempts >= rig.params.max_attempts_per_scene:
+            return Outcome.GAVE_UP
+        return emptiness(ctx, following.detection, Outcome.NEXT_ATTEMPT)
+
+
+def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
+    """Set the record's verdict of an executed pick from the frame after it."""
+    grasp, record = attempt.grasp, attempt.record
+    if grasp is None:
+        raise RuntimeError(f"attempt {record.index}: nothing was executed to verify")
+    background = rig.calibrated.background
+    removed = region_gone(grasp, background.depth, following.frame.depth, rig.params.removal_margin_m)
+    lost = objects_gone(
+        attempt.perceived.detection, following.detection, grasp.rect.region, following.frame.depth.shape
+    )
+    if not attempt.held_before_release:
+        record.failure, record.detail = FailureKind.SLIP, "dropped during transfer"
+    elif not removed:
+        record.failure, record.detail = FailureKind.NOT_REMOVED, "the grasped region is still in the bin"
+    elif lost >= 2:
+        record.failure = FailureKind.MULTIPLE_OBJECTS
+        record.detail = f"{lost} objects left the bin at once"
+    else:
+        record.success = True

@@ -1,0 +1,91 @@
+"""Run a checked plan's steps on the driver interfaces, timing each on the drivers' clock.
+
+Works on any ``Arm`` and ``Gripper`` (sim or real): a motion that is cancelled or fails stops the
+arm on its way out, so a cancelled coroutine never leaves a robot moving.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Awaitable, Callable
+from dataclasses import dataclass
+
+from core import DriverError, ExecutionOutcome, FloatArray, GripResult, JointTrajectory
+from drivers.base import Arm, Gripper
+from motion.kinematics import ArmKinematics
+from motion.plan import PickPlan, PlanParams, Step
+from motion.trajectory import joint_move
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class StepRun:
+    """One executed step: its name, how long it took on the drivers' clock [s], the grip after a
+    ``close`` step, and how the motion ended."""
+
+    name: str
+    duration_s: float
+    grip: GripResult | None
+    outcome: ExecutionOutcome
+
+
+async def run_step(
+    step: Step, arm: Arm, gripper: Gripper, force_n: float, clock: Callable[[], float]
+) -> StepRun:
+    """Execute one step; the arm is stopped if this is cancelled or fails mid-motion.
+
+    Raises:
+        DriverError: A device failed, or the step has nothing to do.
+    """
+    t0 = clock()
+    grip = None
+    outcome = ExecutionOutcome.COMPLETED
+    if step.trajectory is not None:
+        try:
+            result = await arm.execute(step.trajectory)
+        except BaseException:
+            await arm.stop()
+            raise
+        outcome = result.outcome
+    elif step.gripper == "close":
+        grip = await gripper.close(force_n)
+    elif step.gripper == "open":
+        await gripper.open(step.width_m)
+    else:
+        raise DriverError(arm.name, f"plan step {step.name!r} has nothing to do")
+    return StepRun(step.name, clock() - t0, grip, outcome)
+
+
+async def run_plan(
+    plan: PickPlan,
+    arm: Arm,
+    gripper: Gripper,
+    force_n: float,
+    clock: Callable[[], float],
+    after_step: Callable[[Step, GripResult | None], Awaitable[bool]] | None = None,
+) -> list[StepRun]:
+    """Execute every step in order, up to the first that does not complete.
+
+    ``after_step`` may inspect each step (e.g. the grip after ``close``) and return False to end
+    the run early (the arm then stays where it is, stopped).
+    """
+    runs: list[StepRun] = []
+    for step in plan.steps:
+        run = await run_step(step, arm, gripper, force_n, clock)
+        runs.append(run)
+        if run.outcome is not ExecutionOutcome.COMPLETED:
+            log.warning("%s: step %s ended %s", arm.name, step.name, run.outcome.value)
+            return runs
+        if after_step is not None and not await after_step(step, run.grip):
+            return runs
+    return runs
+
+
+def joint_move_to(
+    kin: ArmKinematics, params: PlanParams, q: FloatArray, target: FloatArray, name: str
+) -> JointTrajectory:
+    """A time-optimal joint move from rest at ``q`` to rest at ``target`` at the plan's speed."""
+    return joint_move(
+        q, target, kin.limits, kin.spec.arm_joints, params.control_dt_s, params.speed_scale, name
+    )

@@ -1,0 +1,105 @@
+"""Sessions over generated sim scenes: spawn, clear with the real controller, score after.
+
+With :mod:`cell.lab.scenario_runner`, this is where a session talks to the simulator beyond the
+driver interfaces (DESIGN.md section 2): :class:`SimStage` fills the pick bin for each scene and
+journals ground truth beside the controller's records (objects that left the bin in each attempt,
+robot contacts with the cell, final locations) for scoring after the fact. The controller never
+sees any of it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cell.events import AttemptEnded, CellEvent, EventStream
+from cell.hardware import CellDrivers
+from cell.journal import Journal
+from drivers.base import Camera
+
+
+class TruthRecorder:
+    """Journals ground truth beside the controller's own records, for scoring after the fact.
+
+    Per attempt (``attempt_truth``): which objects left the pick bin during it and which static
+    parts (table, bins, camera mount) the robot touched. Per scene (``scene_truth``): every
+    object's final location. The controller never reads any of it.
+    """
+
+    def __init__(self, world: Any, journal: Journal) -> None:
+        self.world = world
+        self.journal = journal
+        self.scene = -1
+        self._in_pick_bin: set[str] = set()
+
+    def _locations(self) -> dict[str, str]:
+        return {o.name: o.location for o in self.world.ground_truth().objects()}
+
+    def scene_started(self, scene: int) -> None:
+        self.scene = scene
+        self._in_pick_bin = {n for n, loc in self._locations().items() if loc == "pick_bin"}
+        self.world.watch_robot_contacts()
+
+    def on_event(self, event: CellEvent) -> None:
+        if not isinstance(event, AttemptEnded):
+            return
+        now_in = {n for n, loc in self._locations().items() if loc == "pick_bin"}
+        left = sorted(self._in_pick_bin - now_in)
+        self._in_pick_bin = now_in
+        self.journal.write(
+            "attempt_truth",
+            scene=self.scene,
+            index=event.record.index,
+            left_pick_bin=left,
+            contacts=self.world.take_robot_contacts(),
+        )
+
+    def scene_ended(self) -> None:
+        locations = self._locations()
+        truth = self.world.ground_truth()
+        self.journal.write(
+            "scene_truth",
+            scene=self.scene,
+            objects_present=len(locations),
+            objects_removed=sum(1 for loc in locations.values() if loc != "pick_bin"),
+            placed=truth.count("place_bin"),
+            dropped=truth.count("dropped"),
+            locations=locations,
+            trailing_contacts=self.world.take_robot_contacts(),
+        )
+
+
+class SimStage:
+    """A session's scenes in the simulator: seeded scenes in, ground truth journaled beside."""
+
+    def __init__(self, world: Any, camera: Camera, journal: Journal, events: EventStream) -> None:
+        self.world, self.camera, self.journal = world, camera, journal
+        self.truth = TruthRecorder(world, journal)
+        events.subscribe(self.truth.on_event)
+
+    def prepare(self) -> None:
+        self.world.rebuild()  # the empty cell, for the background
+
+    def begin(self, scene: int, seed: int) -> None:
+        from drivers.sim import generate_scene
+
+        record = generate_scene(self.world, seed)
+        if hasattr(self.camera, "reseed"):
+            self.camera.reseed(seed)
+        self.journal.write(
+            "scene_spawned", scene=scene, seed=seed, scene_kind=record.kind, objects=len(record.objects)
+        )
+        self.truth.scene_started(scene)
+
+    def end(self, scene: int) -> None:
+        self.truth.scene_ended()
+
+
+def sim_stage(drivers: CellDrivers, journal: Journal, events: EventStream) -> SimStage | None:
+    """The stage of a simulated cell; None for a cell without a sim world (a real one)."""
+    if drivers.world is None:
+        return None
+    from drivers.sim import SimWorld
+
+    if not isinstance(drivers.world, SimWorld):
+        return None
+    return SimStage(drivers.world, drivers.camera, journal, events)

@@ -1,0 +1,350 @@
+"""The sim-only tools of the ``cell`` command: scene pictures, detection on a sim scene, grasp
+coverage of seeded piles, the world, perception and motion benchmarks, the pick demo, recordings
+of a sim camera and the grasp dataset. Like the scenario runner, this module may reach the
+simulator (``drivers.sim``), lazily.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+from pathlib import Path
+from typing import Any
+
+from cell.config import CellConfig, load_config
+from cell.hardware import build_drivers, connected
+from core.errors import ConfigError
+
+
+def _sim_parts(config: CellConfig, gui: bool = False) -> tuple[Any, Any]:
+    """The sim world and camera of a simulated cell, or a ConfigError naming what is missing.
+
+    ``gui`` opens PyBullet's window instead of DIRECT mode (needs a display).
+    """
+    from drivers.sim import SimKinectCamera, SimWorld  # sim tools only
+
+    if gui:
+        config = config.with_world(gui=True)
+    drivers = build_drivers(config)
+    if not isinstance(drivers.world, SimWorld):
+        raise ConfigError(
+            config.path, "world.driver", "this command needs a simulated cell (driver: sim_world)"
+        )
+    if not isinstance(drivers.camera, SimKinectCamera):
+        raise ConfigError(
+            config.path, "camera.driver", "this command needs the sim camera (driver: sim_kinect)"
+        )
+    return drivers, drivers.world
+
+
+def cmd_world_show(args: argparse.Namespace) -> int:
+    from cell.lab.world_tools import scene_picture
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config, args.gui)
+
+    async def run() -> None:
+        async with connected(drivers):
+            record = await scene_picture(world, drivers.camera, args.seed, Path(args.out))
+            print(
+                f"{args.out}: seed {args.seed}, {record.kind} scene of {len(record.objects)} objects "
+                f"({', '.join(o.name for o in record.objects)})"
+            )
+
+    asyncio.run(run())
+    return 0
+
+
+def cmd_bench_world(args: argparse.Namespace) -> int:
+    from cell.lab.world_tools import bench_world
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+
+    async def run() -> dict[str, Any]:
+        async with connected(drivers):
+            return await bench_world(world, drivers.camera, args.repeats)
+
+    result = {"benchmark": "world", "config": str(config.path), **asyncio.run(run())}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(json.dumps(result, indent=2))
+    return 0
+
+
+async def _empty_bin_background(world: Any, camera: Any, config: CellConfig, frames: int = 3) -> Any:
+    """Background model from ``frames`` captures of the empty sim cell."""
+    from perception.background import make_background
+
+    world.rebuild()
+    return make_background([await camera.capture() for _ in range(frames)], config.perception.background)
+
+
+def cmd_detect(args: argparse.Namespace) -> int:
+    import cv2
+
+    from drivers.sim import generate_scene
+    from perception.pipeline import GraspDetector
+    from perception.report import detection_json
+    from perception.viz import annotate
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config, args.gui)
+    out = Path(args.out)
+
+    async def run() -> None:
+        async with connected(drivers):
+            drivers.camera.reseed(args.seed)
+            detector = GraspDetector(
+                config.perception, await _empty_bin_background(world, drivers.camera, config)
+            )
+            generate_scene(world, args.seed, count=args.objects)
+            frame = await drivers.camera.capture()
+            detection = detector.detect(frame)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            cv2.imwrite(str(out), annotate(frame, detection))
+            out.with_suffix(".json").write_text(json.dumps(detection_json(detection), indent=2))
+            best = f"best {detection.grasps[0].rect.source} grasp" if detection.grasps else detection.reason
+            print(
+                f"{out}: {len(detection.regions)} regions, {len(detection.grasps)} valid grasps, "
+                f"{len(detection.rejected)} rejected; {best}; grasps in {out.with_suffix('.json')}"
+            )
+
+    asyncio.run(run())
+    return 0
+
+
+def cmd_coverage(args: argparse.Namespace) -> int:
+    """Share of visible objects of seeded piles that get a validated grasp on them (sim truth)."""
+    from cell.lab.coverage import coverage_summary, pile_coverage
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    first, _, last = args.seeds.partition(":")
+    try:
+        seeds = range(int(first), int(last)) if last else range(int(first))
+    except ValueError:
+        raise ConfigError(Path("--seeds"), "", f"expected N or FIRST:END, got {args.seeds!r}") from None
+
+    async def run() -> list[Any]:
+        async with connected(drivers):
+            return await pile_coverage(world, drivers.camera, config.perception, seeds, args.objects)
+
+    rows = asyncio.run(run())
+    summary = {"config": str(config.path), "seeds": [seeds.start, seeds.stop], **coverage_summary(rows)}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    share = 100 * summary["fraction"]
+    print(f"covered {summary['covered']}/{summary['visible']} visible objects ({share:.1f} %)")
+    for miss in summary["misses"]:
+        reasons = ", ".join(f"{k} {v}" for k, v in miss["rejected"].items()) or "no candidate validated"
+        print(f"  seed {miss['seed']:3d}  {miss['object']:20s} {miss['visible_px']:5d} px  {reasons}")
+    return 0
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    """Record frames of a config's camera; a sim cell records ``--empty`` frames of the empty bin,
+    then frames of the seeded scene (so a replay can calibrate and then perceive)."""
+    from drivers.real.replay import write_frame, write_manifest
+
+    config = load_config(args.config)
+    drivers = build_drivers(config)
+    out = Path(args.out)
+    if (out / "frames").exists():
+        raise ConfigError(out, "", "already holds a recording; choose an empty folder")
+
+    async def run() -> int:
+        async with connected(drivers):
+            count = 0
+            world = drivers.world
+            if world is not None:
+                from drivers.sim import SimWorld, generate_scene
+
+                assert isinstance(world, SimWorld)
+                world.rebuild()
+                for _ in range(args.empty):
+                    write_frame(out, count, await drivers.camera.capture())
+                    count += 1
+                generate_scene(world, args.seed, count=args.objects)
+            for _ in range(args.frames):
+                write_frame(out, count, await drivers.camera.capture())
+                count += 1
+            write_manifest(out, count, config.drivers["camera"].driver, str(config.path))
+            return count
+
+    count = asyncio.run(run())
+    print(f"{out}: {count} frames from {config.drivers['camera'].driver} (replay with driver: replay)")
+    return 0
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from cell.lab.grasp_dataset import DatasetConfig, generate
+    from motion.robots import robot_spec
+
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    dataset = DatasetConfig(
+        scenes={"train": args.train, "val": args.val, "test": args.test},
+        per_scene=args.per_scene,
+        grip_force_n=config.controller.grip_force_n,
+        seed=args.seed,
+    )
+    arm = config.drivers.get("arm")
+    gripper = robot_spec(getattr(arm.params, "robot", "ur5") if arm else "ur5").gripper
+
+    async def run() -> dict[str, Any]:
+        await world.setup()
+        await drivers.camera.setup()
+        try:
+            with Progress() as bar:
+                tasks = {k: bar.add_task(f"{k} scenes", total=n) for k, n in dataset.scenes.items()}
+                return await generate(
+                    world,
+                    drivers.camera,
+                    gripper,
+                    config.perception,
+                    dataset,
+                    Path(args.out),
+                    lambda split, done, total: bar.update(tasks[split], completed=done),
+                )
+        finally:
+            await drivers.camera.shutdown()
+            await world.shutdown()
+
+    summary = asyncio.run(run())
+    for split, row in summary["splits"].items():
+        print(
+            f"{split}: {row['samples']} trials from {row['scenes']} scenes, {row['positive_rate']:.2f} held"
+        )
+    print(f"dataset in {args.out} (train the scorer with: cell train --data {args.out})")
+    return 0
+
+
+def cmd_bench_perception(args: argparse.Namespace) -> int:
+    import cv2
+
+    from drivers.sim import generate_scene
+    from drivers.sim.scene import SceneKind
+    from perception.bench import bench_perception
+
+    cv2.setNumThreads(1)  # the target is one core; NumPy here runs single-threaded
+    config = load_config(args.config)
+    drivers, world = _sim_parts(config)
+    counts: dict[int, SceneKind] = {1: "single", 4: "pile", 8: "pile", 16: "pile", 40: "packed"}
+
+    async def frames() -> tuple[Any, dict[int, list[Any]]]:
+        async with connected(drivers):
+            background = await _empty_bin_background(world, drivers.camera, config)
+            by_count: dict[int, list[Any]] = {}
+            for count, kind in counts.items():
+                by_count[count] = []
+                for seed in range(args.scenes):
+                    generate_scene(world, seed, kind, count)
+                    by_count[count].append(await drivers.camera.capture())
+            return background, by_count
+
+    background, by_count = asyncio.run(frames())
+    params = config.perception
+    if args.scorer:
+        params = params.model_copy(update={"scorer": args.scorer})
+    result = {
+        "benchmark": "perception",
+        "config": str(config.path),
+        "scorer": params.scorer,
+        "threads": "1 (NumPy/OpenCV/torch calls on the calling thread)",
+        "allocator": "glibc defaults" if args.default_allocator else "keeps freed memory (cell/allocator.py)",
+        **bench_perception(by_count, params, background, args.repeats),
+    }
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+def _demo_parts(config: CellConfig, gui: bool = False) -> tuple[Any, Any]:
+    """Drivers and a PickDemo for a simulated cell with arm and gripper."""
+    from cell.lab.pick_demo import PickDemo
+    from drivers.sim.arm import SimArm
+
+    drivers, world = _sim_parts(config, gui)
+    if not isinstance(drivers.arm, SimArm) or drivers.gripper is None:
+        raise ConfigError(config.path, "arm.driver", "this command needs the sim arm and gripper")
+    force = float(getattr(drivers.gripper.params, "force_n", 40.0))
+    return drivers, lambda: PickDemo(world, drivers.arm, drivers.gripper, config.layout, config.motion, force)
+
+
+def cmd_motion_demo(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    drivers, make_demo = _demo_parts(config, args.gui)
+    b = config.layout.pick_bin
+
+    async def run() -> Any:
+        async with connected(drivers):
+            return await make_demo().pick(b.center[0] + args.dx, b.center[1] + args.dy, args.yaw)
+
+    result = asyncio.run(run())
+    print(
+        f"{config.cell_id}: 5 cm box at ({result.position[0]:.3f}, {result.position[1]:.3f}) m, "
+        f"yaw {args.yaw:.2f} rad -> {result.location}; plan {1000 * result.plan_wall_s:.0f} ms wall"
+    )
+    for name, seconds in result.phases:
+        print(f"  {name:<9} {seconds:6.2f} s (sim)")
+    print(f"  {'total':<9} {sum(s for _, s in result.phases):6.2f} s (sim)")
+    return 0 if result.location == "place_bin" else 1
+
+
+def cmd_bench_motion(args: argparse.Namespace) -> int:
+    import statistics
+    import time
+
+    import numpy as np
+
+    from motion.ik import solve_top_down
+    from motion.trajectory import joint_move
+
+    rows = {}
+    for path in args.configs:
+        config = load_config(path)
+        drivers, make_demo = _demo_parts(config)
+
+        async def run(
+            config: CellConfig = config, drivers: Any = drivers, make_demo: Any = make_demo
+        ) -> dict[str, Any]:
+            async with connected(drivers):
+                demo = make_demo()
+                b = config.layout.pick_bin
+                spec, kin = demo.arm.spec, demo.kin
+                ik_ms, traj_ms = [], []
+                rng = np.random.default_rng(0)
+                for _ in range(args.repeats):
+                    x, y = np.asarray(b.center) + rng.uniform(-0.05, 0.05, 2)
+                    t0 = time.perf_counter()
+                    q, _ = solve_top_down(
+                        kin,
+                        np.array([x, y, 0.08]),
+                        float(rng.uniform(-1.5, 1.5)),
+                        np.array(spec.observe),
+                        [np.array(spec.home)],
+                    )
+                    ik_ms.append(1000 * (time.perf_counter() - t0))
+                    t0 = time.perf_counter()
+                    joint_move(np.array(spec.observe), q, spec.limits, spec.arm_joints, 1 / 120, 0.5)
+                    traj_ms.append(1000 * (time.perf_counter() - t0))
+                cycle = await demo.pick(b.center[0], b.center[1], 0.3)
+                return {
+                    "ik_ms_p50": round(statistics.median(ik_ms), 2),
+                    "trajectory_ms_p50": round(statistics.median(traj_ms), 3),
+                    "plan_ms": round(1000 * cycle.plan_wall_s, 1),
+                    "pick_cycle_sim_s": round(sum(s for _, s in cycle.phases), 2),
+                    "picks_per_hour_motion_only": round(3600 / sum(s for _, s in cycle.phases)),
+                    "phases_sim_s": {n: round(s, 2) for n, s in cycle.phases},
+                    "placed": cycle.location == "place_bin",
+                }
+
+        rows[config.cell_id] = asyncio.run(run())
+    result = {"benchmark": "motion", "speed_scale": "from each config's motion section", "cells": rows}
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0

@@ -1,0 +1,275 @@
+"""One controller suite over the UR5, Baxter and YuMi (their sim cell configs, fake devices).
+
+Like the driver contract, it is written once against the controller and run for every robot:
+clearing, the stop rule, each verification verdict, a planning failure, the commands (pause,
+stop, start gate, e-stop) and a driver fault.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cell.events import AttemptEnded, Ending, StateChanged
+from cell.executive.controller import CellFault
+from cell.metrics import compute_metrics
+from core import DriverError
+from tests.cell.fakes import ROBOTS, THREE_BOXES, FakeCell, Grip, make_cell, sim_config
+
+EXECUTING = [f"running_executing_{p}" for p in ("approach", "grasp", "lift", "transfer", "place", "retreat")]
+
+
+def clear(cell: FakeCell, boxes: tuple = THREE_BOXES) -> Ending:
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(boxes)  # objects arrive after the empty-bin background
+        return await cell.controller.run_scene(0)
+
+    return asyncio.run(run())
+
+
+def failures(cell: FakeCell) -> list[str | None]:
+    return [a["failure"] for a in cell.records("attempt")]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_clears_three_boxes_through_every_state(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot)
+    assert clear(cell) is Ending.CLEARED
+    assert cell.bin.boxes == []
+    seen = cell.states()
+    expected = ["running_capturing", "running_detecting", "running_planning", *EXECUTING]
+    assert seen[:2] == ["calibrating", "ready"] and seen[2:11] == expected
+    assert seen[11:14] == ["running_capturing", "running_detecting", "running_verifying"]
+    assert seen[-3:] == ["running_capturing", "running_detecting", "done"]  # confirmed on a fresh frame
+    metrics = compute_metrics(cell.records("attempt") + cell.records("scene_end"))
+    assert (metrics.attempts, metrics.successes, metrics.scenes_cleared) == (3, 3, 1)
+    (end,) = cell.records("scene_end")
+    assert end["how"] == "cleared" and end["cleared"]
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_three_consecutive_failures_end_the_scene_without_repeating_a_grasp(
+    tmp_path: Path, robot: str
+) -> None:
+    cell = make_cell(tmp_path, robot, grips=[Grip.EMPTY] * 4)
+    assert clear(cell) is Ending.GAVE_UP
+    attempts = cell.records("attempt")
+    assert failures(cell) == ["empty_grasp"] * 3
+    assert all(a["recovery"] == ["open_gripper", "retract", "return_to_observe"] for a in attempts)
+    assert cell.states()[-1] == "failed"
+    grasps = [(np.array(a["grasp"]["position_m"][:2]), a["grasp"]["yaw_rad"]) for a in attempts]
+    for i, (pi, yi) in enumerate(grasps):
+        for pj, yj in grasps[:i]:
+            same_place = np.linalg.norm(pi - pj) < 0.015
+            same_angle = abs((yi - yj + np.pi / 2) % np.pi - np.pi / 2) < np.deg2rad(20)
+            assert not (same_place and same_angle), "a failed grasp was repeated"
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_slip_while_lifting_is_recovered_and_the_next_attempt_picks(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot, grips=[Grip.SLIP_IN_LIFT])
+    clear(cell)
+    assert failures(cell)[:2] == ["slip", None]
+    first = cell.records("attempt")[0]
+    assert (first["failure"], first["detail"]) == ("slip", "lost the object while lifting")
+    assert first["recovery"] == ["open_gripper", "return_to_observe"]
+    assert "running_executing_transfer" not in cell.states()[: cell.states().index("running_recovering")]
+
+
+@pytest.mark.parametrize(
+    ("grip", "kind", "detail"),
+    [
+        (Grip.DROP_IN_TRANSFER, "slip", "dropped during transfer"),
+        (Grip.PHANTOM, "not_removed", "the grasped region is still in the bin"),
+        (Grip.TWO, "multiple_objects", "2 objects left the bin at once"),
+    ],
+)
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_verification_judges_a_pick_from_the_gripper_and_the_next_frame(
+    tmp_path: Path, robot: str, grip: Grip, kind: str, detail: str
+) -> None:
+    cell = make_cell(tmp_path, robot, grips=[grip])
+    clear(cell)
+    first = cell.records("attempt")[0]
+    assert (first["success"], first["failure"], first["detail"]) == (False, kind, detail)
+    assert first["recovery"] == []  # found with the arm back at observe: nothing to recover
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_planning_failure_moves_nothing_and_counts_toward_the_stop_rule(tmp_path: Path, robot: str) -> None:
+    config = sim_config(robot)
+    unreachable = config.motion.model_copy(update={"pregrasp_height_m": 3.0})  # above every arm's reach
+    cell = make_cell(tmp_path, robot, config=dataclasses.replace(config, motion=unreachable))
+    assert clear(cell) is Ending.GAVE_UP
+    assert failures(cell)[0] == "unreachable"
+    assert len(failures(cell)) == 3
+    assert cell.arm.executed == [] and cell.gripper.actions == []  # calibration found the arm at observe
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_stop_ends_the_scene_after_the_current_attempt(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot)
+    replies: list[tuple[bool, str]] = []
+
+    def on_state(event: StateChanged) -> None:
+        if event.state == "running_executing_approach" and not replies:
+            replies.append((False, "pending"))
+            asyncio.ensure_future(cell.controller.command("stop")).add_done_callback(
+                lambda f: replies.__setitem__(0, f.result())
+            )
+
+    cell.on(StateChanged, on_state)
+    assert clear(cell) is Ending.STOPPED
+    assert replies == [(True, "accepted")]
+    (attempt,) = cell.records("attempt")
+    assert attempt["success"]  # the attempt under way was finished and judged
+    assert cell.states()[-2:] == ["running_verifying", "stopped"]
+    assert len(cell.bin.boxes) == 2
+
+
+def test_a_scene_waits_for_start_and_nothing_moves_before(tmp_path: Path) -> None:
+    cell = make_cell(tmp_path)
+
+    async def run() -> tuple[int, str, Ending]:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        cell.controller.start_gate = asyncio.Event()
+        scene = asyncio.create_task(cell.controller.run_scene(0))
+        await asyncio.sleep(0.2)
+        moved, state = len(cell.arm.executed), cell.controller.state
+        assert await cell.controller.command("start") == (True, "accepted")
+        return moved, state, await scene
+
+    moved, state, ending = asyncio.run(run())
+    assert (moved, state, ending) == (0, "ready", Ending.CLEARED)
+
+
+def test_stop_before_start_ends_the_session_without_a_pick(tmp_path: Path) -> None:
+    cell = make_cell(tmp_path)
+
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        cell.controller.start_gate = asyncio.Event()
+        scene = asyncio.create_task(cell.controller.run_scene(0))
+        await asyncio.sleep(0.05)
+        assert await cell.controller.command("stop") == (True, "accepted")
+        ending = await scene
+        assert await cell.controller.command("start") == (False, "start is not valid in state stopped")
+        return ending
+
+    assert asyncio.run(run()) is Ending.STOPPED
+    assert cell.arm.executed == [] and cell.records("attempt") == []
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_pause_holds_still_until_resume_and_then_looks_again(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot)
+    held: dict[str, int] = {}
+    commands: list[asyncio.Future[tuple[bool, str]]] = []
+
+    def after_first(event: AttemptEnded) -> None:
+        if event.record.index == 1:
+            commands.append(asyncio.ensure_future(cell.controller.command("pause")))
+
+    async def operator() -> None:
+        while cell.controller.state != "paused":
+            await asyncio.sleep(0.005)
+        before = (len(cell.arm.executed), len(cell.gripper.actions), cell.camera.seq)
+        await asyncio.sleep(0.3)
+        after = (len(cell.arm.executed), len(cell.gripper.actions), cell.camera.seq)
+        held["moved"] = after[0] - before[0] + after[1] - before[1]
+        held["frames"] = after[2] - before[2]
+        assert await cell.controller.command("resume") == (True, "accepted")
+
+    cell.on(AttemptEnded, after_first)
+
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        watching = asyncio.create_task(operator())
+        ending = await cell.controller.run_scene(0)
+        await watching
+        return ending
+
+    assert asyncio.run(run()) is Ending.CLEARED
+    assert held == {"moved": 0, "frames": 0}
+    seen = cell.states()
+    after_pause = seen[seen.index("paused") + 1 :]
+    assert after_pause[:2] == ["running_capturing", "running_detecting"]  # a fresh frame after resume
+
+
+def test_invalid_commands_are_refused_and_change_nothing(tmp_path: Path) -> None:
+    cell = make_cell(tmp_path)
+
+    async def run() -> list[tuple[bool, str]]:
+        await cell.start()
+        await cell.controller.calibrate()
+        return [
+            await cell.controller.command("resume"),
+            await cell.controller.command("pause"),
+            await cell.controller.command("jump"),
+            await cell.controller.command("start"),
+        ]
+
+    assert asyncio.run(run()) == [
+        (False, "resume is not valid in state ready"),
+        (False, "pause is not valid in state ready"),
+        (False, "unknown command 'jump'"),
+        (False, "this session starts its scenes itself"),
+    ]
+    assert cell.controller.state == "ready"
+    assert cell.records("command") == []
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_estop_mid_motion_stops_the_arm_and_nothing_moves_after(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot)
+    commands: list[asyncio.Future[tuple[bool, str]]] = []
+
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+
+        async def on_execute(n: int) -> None:
+            if n == 1:  # the approach of the first pick: the e-stop arrives mid-motion
+                commands.append(asyncio.ensure_future(cell.controller.command("estop")))
+                await asyncio.sleep(0.01)
+
+        cell.arm.before_execute = on_execute
+        return await cell.controller.run_scene(0)
+
+    assert asyncio.run(run()) is Ending.ESTOPPED
+    assert cell.controller.state == "stopped" and cell.states()[-1] == "stopped"
+    assert cell.arm.stops >= 1
+    assert len(cell.arm.executed) == 1  # the pregrasp ran; the interrupted approach never did
+    assert cell.gripper.actions == ["open"]
+    (end,) = cell.records("scene_end")
+    assert end["how"] == "estopped"
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_driver_failure_puts_the_cell_in_fault_with_the_arm_stopped(tmp_path: Path, robot: str) -> None:
+    cell = make_cell(tmp_path, robot)
+
+    async def on_execute(n: int) -> None:
+        if n == 1:
+            raise DriverError("fake_arm", "connection lost")
+
+    cell.arm.before_execute = on_execute
+    with pytest.raises(CellFault, match="connection lost"):
+        clear(cell)
+    assert cell.controller.state == "fault"
+    assert cell.arm.stops >= 1
+    (fault,) = cell.records("fault")
+    assert "connection lost" in fault["error"] and fault["type"] == "DriverError"

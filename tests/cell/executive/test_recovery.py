@@ -1,0 +1,74 @@
+"""A new behaviour is one skill and one config line: recovery skills resolved by name."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import pytest
+
+from cell.config import load_config
+from core import ConfigError
+from tests.cell.executive import recovery_probe
+from tests.cell.fakes import THREE_BOXES, Grip, make_cell
+from tests.conftest import UR5_SIM
+
+
+def config_with(tmp_path: Path, recovery: str) -> Path:
+    text = UR5_SIM.read_text() + f"\ncontroller:\n  recovery:\n{recovery}"
+    path = tmp_path / "cell.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_a_recovery_skill_from_a_test_module_runs_after_an_empty_grasp_through_config_alone(
+    tmp_path: Path,
+) -> None:
+    probe = "tests.cell.executive.recovery_probe:Wiggle"
+    recovery = f"    empty_grasp: [open_gripper, '{probe}', retract, return_to_observe]\n"
+    config = load_config(config_with(tmp_path, recovery))
+    cell = make_cell(tmp_path, grips=[Grip.EMPTY], config=config)
+    recovery_probe.RUNS.clear()
+
+    async def run() -> None:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        await cell.controller.run_scene(0)
+
+    asyncio.run(run())
+    first, *rest = cell.records("attempt")
+    assert first["failure"] == "empty_grasp"
+    assert first["recovery"] == ["open_gripper", probe, "retract", "return_to_observe"]
+    gripper = cell.arm.spec.gripper
+    assert [(1, "empty_grasp", gripper.max_width_m)] == recovery_probe.RUNS  # ran after open_gripper
+    assert rest and all(a["recovery"] == [] for a in rest)  # only after the failure it is bound to
+    assert config.controller.recovery["slip"] == ("open_gripper", "return_to_observe")  # defaults stay
+
+
+@pytest.mark.parametrize(
+    ("entry", "key", "reason"),
+    [
+        (
+            "    empty_grasp: [open_gripper, wiggle]\n",
+            "controller.recovery.empty_grasp[1]",
+            "unknown skill 'wiggle'",
+        ),
+        (
+            "    empty_grasp: ['tests.nowhere:Wiggle']\n",
+            "controller.recovery.empty_grasp[0]",
+            "does not import",
+        ),
+        ("    empty_grasp: ['cell.events:Ending']\n", "controller.recovery.empty_grasp[0]", "not a Skill"),
+        ("    butterfingers: [open_gripper]\n", "controller.recovery.butterfingers", "Input should be"),
+    ],
+)
+def test_a_wrong_recovery_entry_is_a_config_error_naming_the_key(
+    tmp_path: Path, entry: str, key: str, reason: str
+) -> None:
+    path = config_with(tmp_path, entry)
+    with pytest.raises(ConfigError) as error:
+        load_config(path)
+    assert error.value.file == path
+    assert error.value.key.startswith(key)
+    assert reason in error.value.reason
