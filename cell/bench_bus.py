@@ -65,7 +65,9 @@ def cycle_with_and_without_bus(config_path: Path, scenes: int, objects: int) -> 
         config = dataclasses.replace(base, bus=base.bus.model_copy(update={"enabled": enabled}))
         with tempfile.TemporaryDirectory() as root:
             t0 = time.perf_counter()
-            m = run_session(config, scenes, base.seed, None, Path(root), objects=objects, stage=sim_stage)
+            m = run_session(
+                config, scenes, base.seed, None, Path(root), objects=objects, stage=sim_stage
+            ).metrics
             wall = time.perf_counter() - t0
         out["bus_on" if enabled else "bus_off"] = {
             "cycle_s_mean": m.cycle_s_mean,

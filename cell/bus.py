@@ -91,6 +91,17 @@ def message(kind: str, **fields: Any) -> str:
 CommandHandler = Callable[[str], Awaitable[tuple[bool, str]]]
 
 
+def payload_problem(payload: bytes) -> str:
+    """Why a command's payload is refused ("" if it is none, or a JSON object)."""
+    if not payload:
+        return ""
+    try:
+        body = json.loads(payload)
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        return "payload is not JSON"
+    return "" if isinstance(body, dict) else "payload must be a JSON object"
+
+
 class CellBus:
     """One Zenoh session for one controller."""
 
@@ -151,36 +162,41 @@ class CellBus:
         return callback
 
     async def _serve(self) -> None:
+        """Answer each query in a task of its own: an e-stop never waits behind another query."""
         assert self._queries is not None
+        replies: set[asyncio.Task[None]] = set()
         while True:
             name, query = await self._queries.get()
-            try:
-                reply = await self._answer(name, query)
-                query.reply(query.key_expr, json.dumps(reply, default=json_default))
-            except Exception:  # a bad query must not end the bus
-                log.exception("%s: query %s failed", self.cell_id, name)
-            finally:
-                del query  # finalises the reply
+            task = asyncio.create_task(self._reply(name, query))
+            replies.add(task)
+            task.add_done_callback(replies.discard)
+
+    async def _reply(self, name: str, query: Any) -> None:
+        try:
+            reply = await self._answer(name, query)
+            query.reply(query.key_expr, json.dumps(reply, default=json_default))
+        except Exception:  # a bad query must not end the bus
+            log.exception("%s: query %s failed", self.cell_id, name)
+        finally:
+            del query  # finalises the reply
 
     async def _answer(self, name: str, query: Any) -> dict[str, Any]:
         state = self.state_of()
         if name == "status":
             return {"schema": SCHEMA, "state": state, "metrics": self.metrics_of(), "wall_time": time.time()}
-        payload = query.payload.to_bytes() if query.payload is not None else b""
-        if payload:
-            try:
-                body = json.loads(payload)
-            except (UnicodeDecodeError, json.JSONDecodeError):
-                return {"schema": SCHEMA, "accepted": False, "reason": "payload is not JSON", "state": state}
-            if not isinstance(body, dict):
-                return {
-                    "schema": SCHEMA,
-                    "accepted": False,
-                    "reason": "payload must be a JSON object",
-                    "state": state,
-                }
+
+        def refused(reason: str) -> dict[str, Any]:
+            return {"schema": SCHEMA, "accepted": False, "reason": reason, "state": state}
+
+        exact = f"{self.prefix}/cmd/{name}"
+        if str(query.key_expr) != exact:  # a wildcard query (pickcell/**) must not run commands
+            return refused(f"commands run only from their exact key {exact}, not from {query.key_expr}")
+        if name != "estop":  # an e-stop is honoured whatever its payload says
+            problem = payload_problem(query.payload.to_bytes() if query.payload is not None else b"")
+            if problem:
+                return refused(problem)
         if self.on_command is None:
-            return {"schema": SCHEMA, "accepted": False, "reason": "no controller attached", "state": state}
+            return refused("no controller attached")
         accepted, reason = await self.on_command(name)
         return {"schema": SCHEMA, "accepted": accepted, "reason": reason, "state": self.state_of()}
 

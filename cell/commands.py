@@ -9,10 +9,12 @@ import argparse
 import asyncio
 import dataclasses
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 from cell.config import CellConfig, load_config
+from cell.events import Ending
 
 
 def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
@@ -28,8 +30,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     config = _with_overrides(load_config(args.config), args)
     seed = config.seed if args.seed is None else args.seed
-    run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start, stage=sim_stage)
-    return 0
+    result = run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start, stage=sim_stage)
+    if result.how is not Ending.CLEARED and result.how is not Ending.GAVE_UP:
+        print(f"{result.folder}: session ended {result.how.value}", file=sys.stderr)
+    return result.exit_code
 
 
 def cmd_bench_cycle(args: argparse.Namespace) -> int:
@@ -55,7 +59,7 @@ def cmd_bench_cycle(args: argparse.Namespace) -> int:
                     Path(root),
                     objects=args.objects,
                     stage=sim_stage,
-                )
+                ).metrics
             rows[base.cell_id]["concurrent" if concurrency else "sequential"] = {
                 "attempts": m.attempts,
                 "success_rate": m.success_rate,
@@ -77,11 +81,14 @@ def cmd_report(args: argparse.Namespace) -> int:
     if (Path(args.session) / "report.json").is_file():  # a scenario run: rescore all its scenes
         return _report_scenario_run(Path(args.session), args.json)
 
-    metrics = report(Path(args.session))
+    session = report(Path(args.session))
     if args.json:
-        print(json.dumps(metrics.as_json()))
+        print(json.dumps(session.as_json()))
     else:
-        print_metrics(Path(args.session).name, metrics)
+        print_metrics(Path(args.session).name, session.metrics)
+        print(f"ended: {session.ended}")
+        for line in session.damaged:
+            print(f"journal line {line.number}: {line.reason}")
     return 0
 
 

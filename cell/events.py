@@ -21,6 +21,17 @@ from core import RGBDFrame
 from perception.types import Detection
 
 
+class Ending(enum.StrEnum):
+    """How a scene or a session ended."""
+
+    CLEARED = "cleared"  # two healthy frames in a row showed an empty bin
+    GAVE_UP = "gave_up"  # the stop rule (consecutive failures) or the attempt cap
+    STOPPED = "stopped"  # a stop command, at an attempt boundary
+    ESTOPPED = "estopped"  # an emergency stop, from any state
+    INTERRUPTED = "interrupted"  # SIGINT or SIGTERM
+    FAULT = "fault"  # a device failed (or the controller did)
+
+
 @dataclass(frozen=True)
 class StateChanged:
     """The machine changed state: ``trigger`` (an outcome or a command) led from source to state."""
@@ -49,7 +60,18 @@ class CommandTaken:
 
 
 @dataclass(frozen=True)
+class Interrupted:
+    """A signal (``SIGINT``, ``SIGTERM``) arrived in ``state``; the cell stops as for an e-stop."""
+
+    signal: str
+    state: str
+    t: float
+
+
+@dataclass(frozen=True)
 class SceneStarted:
+    """A scene begins (the bin has been filled, where something other than the controller fills it)."""
+
     scene: int
     t: float
 
@@ -90,7 +112,7 @@ class SceneEnded:
     attempts: int
     duration_s: float
     wall_s: float
-    how: str
+    how: Ending
     t: float
 
 
@@ -111,19 +133,11 @@ class MetricsUpdated:
     final: bool = False
 
 
-class Ending(enum.StrEnum):
-    """How a scene or a session ended."""
-
-    CLEARED = "cleared"  # two healthy frames in a row showed an empty bin
-    GAVE_UP = "gave_up"  # the stop rule (consecutive failures) or the attempt cap
-    STOPPED = "stopped"  # a stop command, at an attempt boundary
-    ESTOPPED = "estopped"  # an emergency stop, from any state
-    FAULT = "fault"  # a device failed
-
-
 @dataclass(frozen=True)
 class SessionEnded:
-    how: str
+    """The session is over: how (an :class:`Ending`), after how many scenes."""
+
+    how: Ending
     scenes: int
     t: float
 
@@ -132,6 +146,7 @@ CellEvent = (
     StateChanged
     | Calibrated
     | CommandTaken
+    | Interrupted
     | SceneStarted
     | Detected
     | AttemptStarted

@@ -1,7 +1,8 @@
 """Append-only session journal: one JSON object per line, flushed and synced as written.
 
 Everything the session reports is recomputed from this file, so a crash (even SIGKILL) loses
-nothing that was journaled: a partial last line is the only possible damage, and readers skip it.
+nothing that was journaled: a partial last line is the only damage a crash can do. Readers skip
+lines that are not records and name them (:func:`read_journal_checked`).
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -19,6 +20,7 @@ from cell.events import (
     CellEvent,
     CommandTaken,
     FaultRaised,
+    Interrupted,
     SceneEnded,
     SceneStarted,
     SessionEnded,
@@ -60,16 +62,56 @@ def json_default(value: Any) -> Any:
     return str(value)
 
 
+@dataclass(frozen=True)
+class DamagedLine:
+    """A journal line that is not a record: its 1-based number and why."""
+
+    number: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class JournalRead:
+    """Every complete record of a journal, in order, and the lines that are not records."""
+
+    records: list[dict[str, Any]]
+    damaged: list[DamagedLine]
+
+
+def read_journal_checked(path: Path) -> JournalRead:
+    """Read a journal, naming each line that is not a record instead of dropping it silently:
+    invalid UTF-8, not JSON, not a JSON object, or the last line cut short by a crash."""
+    records: list[dict[str, Any]] = []
+    damaged: list[DamagedLine] = []
+    lines = path.read_bytes().split(b"\n")
+    torn = lines[-1] != b""  # a complete journal ends with a newline
+    for number, raw in enumerate(lines, start=1):
+        if not raw:
+            continue
+        last = number == len(lines)
+        try:
+            record = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError:
+            damaged.append(DamagedLine(number, "invalid UTF-8"))
+            continue
+        except json.JSONDecodeError as exc:
+            reason = (
+                "cut short (the session was killed while writing it)"
+                if last and torn
+                else f"not JSON ({exc.msg})"
+            )
+            damaged.append(DamagedLine(number, reason))
+            continue
+        if not isinstance(record, dict):
+            damaged.append(DamagedLine(number, "not a JSON object"))
+            continue
+        records.append(record)
+    return JournalRead(records, damaged)
+
+
 def read_journal(path: Path) -> list[dict[str, Any]]:
-    """Every complete record of a journal, in order (a torn last line is skipped)."""
-    records = []
-    with path.open(encoding="utf-8") as f:
-        for line in f:
-            try:
-                records.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue  # the line a crash cut short
-    return records
+    """Every complete record of a journal, in order (:func:`read_journal_checked` names the rest)."""
+    return read_journal_checked(path).records
 
 
 def journal_record(event: CellEvent) -> tuple[str, dict[str, Any]] | None:
@@ -87,6 +129,8 @@ def journal_record(event: CellEvent) -> tuple[str, dict[str, Any]] | None:
             return "calibrated", {"frames": event.frames, "t": event.t}
         case CommandTaken():
             return "command", {"command": event.command, "state": event.state, "t": event.t}
+        case Interrupted():
+            return "interrupted", {"signal": event.signal, "state": event.state, "t": event.t}
         case SceneStarted():
             return "scene_start", {"scene": event.scene, "t": event.t}
         case AttemptEnded():

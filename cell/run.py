@@ -5,24 +5,32 @@ Everything the session shows or keeps comes from the controller's event stream: 
 bus, a progress view, the rolling metrics. Where someone other than the controller fills the bin
 (the simulator, :mod:`cell.lab.scenario`), a *scene stage* does it between scenes; on a real cell
 there is none and the controller clears what is there.
+
+Stop paths stand apart from the scenes: the bus answers commands in its own tasks, and SIGINT /
+SIGTERM stop the arm through the controller (as an e-stop does), journal ``interrupted`` and end
+the session. Whatever ends a session — the bin, the stop rule, a command, a signal, a fault, a
+bug — its journal gets a ``session_end`` record and the folder a ``summary.json``.
 """
 
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Callable
+import contextlib
+import signal
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
 from cell.bus_link import attached_bus
 from cell.config import CellConfig
 from cell.detection_images import DetectionImages
-from cell.events import CellEvent, Ending, EventStream, SessionEnded
-from cell.executive.controller import Controller
+from cell.events import CellEvent, Ending, EventStream, FaultRaised, SessionEnded
+from cell.executive.controller import CellFault, Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
-from cell.session import new_session, report
+from cell.session import SessionReport, new_session, report
 
 
 class SceneStage(Protocol):
@@ -49,7 +57,119 @@ class SessionView(Protocol):
     def final(self, metrics: SessionMetrics) -> None: ...
 
 
-ENDS_SESSION = (Ending.STOPPED, Ending.ESTOPPED)
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_CODES = {Ending.CLEARED: 0, Ending.GAVE_UP: 0, Ending.STOPPED: 0, Ending.ESTOPPED: 3, Ending.FAULT: 1}
+
+
+@dataclass(frozen=True)
+class SessionResult:
+    """How a session went: its folder, its report (from the journal), how it ended."""
+
+    folder: Path
+    report: SessionReport
+    how: Ending
+    signal: str | None = None
+
+    @property
+    def metrics(self) -> SessionMetrics:
+        return self.report.metrics
+
+    @property
+    def exit_code(self) -> int:
+        """0 when it ran to its end or was stopped, 1 fault, 3 e-stop, 128 + N for signal N."""
+        if self.how is Ending.INTERRUPTED and self.signal is not None:
+            return 128 + int(signal.Signals[self.signal])
+        return EXIT_CODES.get(self.how, 1)
+
+
+@dataclass
+class _Run:
+    """One session's asyncio side: the controller's life between driver setup and shutdown."""
+
+    config: CellConfig
+    drivers: CellDrivers
+    journal: Journal
+    events: EventStream
+    scenes: int
+    seed: int
+    wait_for_start: bool
+    stage: StageFactory | None
+    controller: Controller | None = None
+    signal_name: str | None = None  # the first signal that arrived
+    how: Ending = Ending.CLEARED
+    ran: int = 0
+    _main: asyncio.Task[None] | None = None
+    _tasks: set[asyncio.Future[None]] = field(default_factory=set)
+
+    async def main(self) -> None:
+        self._main = asyncio.current_task()
+        with self._signals():
+            async with connected(self.drivers), attached_bus(self.config, self.events, self.journal) as bus:
+                controller = self.controller = self._controller()
+                if bus is not None:
+                    bus.connect(controller)
+                stage = self.stage(self.drivers, self.journal, self.events) if self.stage else None
+                self.events.subscribe(MetricsFeed(self.journal.records, self.events).on_event)
+                if self.signal_name is not None:  # arrived while the drivers connected: nothing moved
+                    await controller.interrupt(self.signal_name)
+                if stage is not None:
+                    stage.prepare()
+                await controller.calibrate()
+                endings: list[Ending] = []
+                for scene in range(self.scenes):
+                    if not controller.takes_scenes:
+                        break
+                    if stage is not None:
+                        stage.begin(scene, self.seed + scene)
+                    endings.append(await controller.run_scene(scene))
+                    self.ran += 1
+                    if stage is not None:
+                        stage.end(scene)
+                self.how = session_ending(controller, endings)
+
+    def _controller(self) -> Controller:
+        c = self.config
+        controller = Controller(
+            c.cell_id, self.drivers, c.layout, c.perception, c.motion, c.controller, self.events
+        )
+        if self.wait_for_start:
+            controller.start_gate = asyncio.Event()
+        return controller
+
+    @contextlib.contextmanager
+    def _signals(self) -> Iterator[None]:
+        loop = asyncio.get_running_loop()
+        installed = []
+        for sig in SIGNALS:
+            with contextlib.suppress(ValueError, RuntimeError):  # not the main thread: none
+                loop.add_signal_handler(sig, self._on_signal, sig)
+                installed.append(sig)
+        try:
+            yield
+        finally:
+            for sig in installed:
+                loop.remove_signal_handler(sig)
+
+    def _on_signal(self, sig: signal.Signals) -> None:
+        self.signal_name = self.signal_name or sig.name
+        if self.controller is not None:
+            task = asyncio.ensure_future(self.controller.interrupt(sig.name))
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
+        elif self._main is not None:  # the drivers are still connecting: stop connecting
+            self._main.cancel()
+
+
+def session_ending(controller: Controller, endings: list[Ending]) -> Ending:
+    """A halt or a stop says how the session ended; else cleared if every scene was."""
+    if controller.halt is not None:
+        return controller.halt
+    halted = [e for e in endings if e in (Ending.STOPPED, Ending.FAULT)]
+    if halted:
+        return halted[-1]
+    if not controller.takes_scenes:
+        return Ending.STOPPED
+    return Ending.CLEARED if endings and all(e is Ending.CLEARED for e in endings) else Ending.GAVE_UP
 
 
 def run_session(
@@ -61,9 +181,14 @@ def run_session(
     objects: int | None = None,
     wait_for_start: bool = False,
     stage: StageFactory | None = None,
-) -> SessionMetrics:
+) -> SessionResult:
     """Calibrate once, then clear ``scenes`` scenes (seeds ``seed``, ``seed + 1``, ... for a
-    stage that makes scenes); returns the metrics recomputed from the journal."""
+    stage that makes scenes); returns how it ended and the report recomputed from the journal.
+
+    Raises:
+        CellFault: A driver failed (journaled; the summary is written first).
+        CellError: The drivers could not be built (before any session folder exists) or set up.
+    """
     config = config.with_world(objects=objects)
     drivers = build_drivers(config)
     folder, journal = new_session(config, root)
@@ -73,44 +198,25 @@ def run_session(
     view = view_factory(config.cell_id, folder) if view_factory is not None else None
     if view is not None:
         events.subscribe(view.on_event)
-
-    async def run() -> None:
-        async with connected(drivers), attached_bus(config, events, journal) as bus:
-            controller = Controller(
-                config.cell_id,
-                drivers,
-                config.layout,
-                config.perception,
-                config.motion,
-                config.controller,
-                events,
-            )
-            if wait_for_start:
-                controller.start_gate = asyncio.Event()
-            if bus is not None:
-                bus.connect(controller)
-            scene_stage = stage(drivers, journal, events) if stage is not None else None
-            events.subscribe(MetricsFeed(journal.records, events).on_event)
-            if scene_stage is not None:
-                scene_stage.prepare()
-            await controller.calibrate()
-            ran, how = 0, Ending.CLEARED
-            for scene in range(scenes):
-                if scene_stage is not None:
-                    scene_stage.begin(scene, seed + scene)
-                how = await controller.run_scene(scene)
-                ran += 1
-                if scene_stage is not None:
-                    scene_stage.end(scene)
-                if how in ENDS_SESSION:
-                    break
-            events.emit(SessionEnded(how, ran, controller.rig.now()))
-
+    run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage)
     try:
-        asyncio.run(run())
+        asyncio.run(run.main())
+    except asyncio.CancelledError:  # a signal while the drivers connected
+        run.how = Ending.INTERRUPTED
+    except CellFault:  # the controller journaled the fault
+        run.how = Ending.FAULT
+        raise
+    except BaseException as exc:  # a driver that would not connect, a bug: journal it too
+        run.how = Ending.FAULT
+        events.emit(FaultRaised(str(exc) or type(exc).__name__, type(exc).__name__, 0.0))
+        raise
     finally:
+        if run.signal_name is not None and run.how is not Ending.FAULT:
+            run.how = Ending.INTERRUPTED
+        t = run.controller.rig.now() if run.controller is not None else 0.0
+        events.emit(SessionEnded(run.how, run.ran, t))
         journal.close()
-    metrics = report(folder)
-    if view is not None:
-        view.final(metrics)
-    return metrics
+        result = SessionResult(folder, report(folder), run.how, run.signal_name)
+        if view is not None:
+            view.final(result.metrics)
+    return result

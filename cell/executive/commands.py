@@ -20,11 +20,9 @@ class CommandInbox:
         self._posted = asyncio.Event()
 
     def post(self, command: Command) -> None:
+        """Hold ``command`` until a skill or a boundary takes it."""
         self._pending.add(command)
         self._posted.set()
-
-    def pending(self, command: Command) -> bool:
-        return command in self._pending
 
     def take(self, command: Command) -> bool:
         """Remove ``command`` if pending; True if it was."""
@@ -34,6 +32,7 @@ class CommandInbox:
         return False
 
     def discard(self, *commands: Command) -> None:
+        """Forget ``commands`` if pending."""
         for command in commands:
             self._pending.discard(command)
 

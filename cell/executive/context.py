@@ -86,13 +86,6 @@ class Attempt:
         """A verdict is in (a failure seen before the next frame, or the verification's)."""
         return self.record.failure is not None or self.record.success
 
-    def required_plan(self) -> PickPlan:
-        """Raises:
-        CellError: A skill that needs the plan ran before planning succeeded (a table error)."""
-        if self.plan is None or self.grasp is None:
-            raise CellError(f"attempt {self.record.index}: no plan to execute")
-        return self.plan
-
 
 @dataclass
 class SceneContext:

@@ -4,8 +4,9 @@ Entering a state starts its skill in a task (the state's ``on_enter``); when the
 outcome is the trigger the executive fires next, and the outcome table says where that leads. A
 state without a skill (ready, done, failed, stopped, fault) rests. Commands come from the command
 table: ``pause`` and ``stop`` wait in the inbox for the next boundary, ``resume`` and ``stop``
-end the paused hold, and ``estop`` acts at once from any state: the running skill is cancelled
-(it can command nothing more), the arm's stop is commanded, and the machine goes to ``stopped``.
+end the paused hold, and ``estop`` (like a signal) acts at once from any state: the arm's stop is
+commanded, the running skill is cancelled (it runs no further step), and the machine goes to
+``stopped``; nothing moves after.
 
 It decides only from what real hardware gives it (DESIGN.md section 3) and reports everything on
 the event stream. Triggers are fired one at a time under a lock, from whichever task fires them.
@@ -16,10 +17,20 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
+from collections.abc import Awaitable
 from typing import Any
 
 from cell.controller_params import ControllerParams
-from cell.events import CommandTaken, Ending, EventStream, FaultRaised, SceneEnded, SceneStarted, StateChanged
+from cell.events import (
+    CommandTaken,
+    Ending,
+    EventStream,
+    FaultRaised,
+    Interrupted,
+    SceneEnded,
+    SceneStarted,
+    StateChanged,
+)
 from cell.executive.bindings import bind_skills
 from cell.executive.commands import CommandInbox
 from cell.executive.context import SceneContext, SkillContext
@@ -29,28 +40,22 @@ from cell.executive.skill import Skill, SkillRun
 from cell.executive.table import (
     BOUNDARY_STATES,
     CALIBRATE_TRIGGER,
+    ENDING_OF_STATE,
     FAULT_TRIGGER,
+    INTERRUPT_TRIGGER,
     Command,
     Outcome,
     State,
 )
 from cell.hardware import CellDrivers
 from core import CellError, CellLayout, DriverError
-from motion.collision import CellCollisionModel, layout_boxes
-from motion.kinematics import ArmKinematics
 from motion.plan import PlanParams
-from motion.robots import robot_spec
 from perception.pipeline import PerceptionParams
 
 log = logging.getLogger(__name__)
 
-ESTOP_SETTLE_S = 1.0  # an e-stop waits this long [s] (wall) for the cancelled skill to unwind
-ENDING_OF_STATE = {
-    State.DONE: Ending.CLEARED,
-    State.FAILED: Ending.GAVE_UP,
-    State.STOPPED: Ending.STOPPED,
-    State.FAULT: Ending.FAULT,
-}
+STOP_SETTLE_S = 1.0  # an e-stop waits this long [s] (wall) for the cancelled skill to unwind
+RESTING = (State.READY, State.DONE, State.FAILED)  # nothing runs: a stop takes effect at once
 
 
 class CellFault(CellError):
@@ -70,23 +75,7 @@ class Controller:
         params: ControllerParams,
         events: EventStream,
     ) -> None:
-        if drivers.arm is None or drivers.gripper is None:
-            raise CellError(f"{cell_id}: a controller needs an arm and a gripper")
-        kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
-        self.rig = Rig(
-            cell_id,
-            drivers.arm,
-            drivers.gripper,
-            drivers.camera,
-            drivers.world,
-            kin,
-            CellCollisionModel(kin, layout_boxes(layout)),
-            layout,
-            perception,
-            motion,
-            params,
-            events,
-        )
+        self.rig = Rig.build(cell_id, drivers, layout, perception, motion, params, events)
         self.cell_id, self.events = cell_id, events
         self.inbox = CommandInbox()
         self.skills: dict[State, Skill] = bind_skills(params)
@@ -95,13 +84,23 @@ class Controller:
         self.scene: SceneContext | None = None
         self._run: SkillRun | None = None
         self._lock = asyncio.Lock()
-        self._estopped = False
-        self._estop_done = asyncio.Event()
+        self._halt: Ending | None = None  # set once by an e-stop or a signal: nothing moves after
+        self._halted = asyncio.Event()
         self._previous = State.IDLE.value
 
     @property
     def state(self) -> str:
         return self.model.state
+
+    @property
+    def halt(self) -> Ending | None:
+        """How an e-stop or a signal halted the cell (None while it has not been)."""
+        return self._halt
+
+    @property
+    def takes_scenes(self) -> bool:
+        """False once the cell was stopped, e-stopped, interrupted or faulted."""
+        return self._halt is None and self.state not in (State.STOPPED, State.FAULT)
 
     # --- the machine -----------------------------------------------------------------------------
 
@@ -112,12 +111,12 @@ class Controller:
         state = State(self.model.state)
         self.events.emit(StateChanged(event.event.name, source, state, self.rig.now()))
         skill = self.skills.get(state)
-        if skill is not None and not self._estopped:
+        if skill is not None and self._halt is None:
             self._run = SkillRun(skill, state, SkillContext(self.rig, self.inbox, self.scene))
 
     async def _fire(self, trigger: str) -> None:
         async with self._lock:
-            if not self._estopped:
+            if self._halt is None:
                 await self.model.trigger(trigger)
 
     async def _drive(self) -> None:
@@ -125,7 +124,8 @@ class Controller:
         while (run := self._run) is not None:
             await run.finished()
             self._run = None
-            if self._estopped:
+            if self._halt is not None:
+                await self._halted.wait()
                 return
             outcome = run.task.result()  # a skill's error propagates from here
             await self._fire(self._deferred(run.state, outcome))
@@ -135,7 +135,8 @@ class Controller:
         if state in BOUNDARY_STATES and outcome is not Outcome.GAVE_UP:
             if self.inbox.take(Command.STOP):
                 return Command.STOP
-            if state is not State.CALIBRATING and self.inbox.take(Command.PAUSE):
+            if self.inbox.take(Command.PAUSE):
+                self.inbox.discard(Command.RESUME)  # only a resume sent while paused ends it
                 return Command.PAUSE
         return outcome
 
@@ -147,11 +148,7 @@ class Controller:
         Raises:
             CellFault: A driver failed (state ``fault``, arm stopped, journaled).
         """
-        await self._guarded(self._calibrate())
-
-    async def _calibrate(self) -> None:
-        await self._fire(CALIBRATE_TRIGGER)
-        await self._drive()
+        await self._guarded(self._fire(CALIBRATE_TRIGGER))
 
     async def run_scene(self, scene: int) -> Ending:
         """Clear the bin until it is empty, the stop rule ends the scene, or a command stops it.
@@ -161,39 +158,32 @@ class Controller:
         """
         if self.start_gate is not None:
             await self.start_gate.wait()
-        if self._estopped or self.state == State.STOPPED:
-            return Ending.ESTOPPED if self._estopped else Ending.STOPPED
-        context = SceneContext(scene, self.rig.now())
-        self.scene = context
-        self.inbox.discard(Command.PAUSE, Command.RESUME)
+        if not self.takes_scenes:
+            await self._settled()
+            return self._halt or ENDING_OF_STATE[State(self.state)]
+        context = self.scene = SceneContext(scene, self.rig.now())
         self.events.emit(SceneStarted(scene, context.t_start))
-        await self._guarded(self._scene())
-        if self._estopped:
-            await self._estop_done.wait()
-        ending = Ending.ESTOPPED if self._estopped else ENDING_OF_STATE[State(self.state)]
+        await self._guarded(self._fire(Command.START))
+        await self._settled()
+        ending = self._halt or ENDING_OF_STATE.get(State(self.state), Ending.FAULT)
+        duration, wall = self.rig.now() - context.t_start, time.perf_counter() - context.wall0
         self.events.emit(
-            SceneEnded(
-                scene,
-                context.cleared,
-                context.attempts,
-                self.rig.now() - context.t_start,
-                time.perf_counter() - context.wall0,
-                ending,
-                self.rig.now(),
-            )
+            SceneEnded(scene, context.cleared, context.attempts, duration, wall, ending, self.rig.now())
         )
-        if self.inbox.take(Command.STOP) and self.state in (State.DONE, State.FAILED):
-            await self._fire(Command.STOP)
+        if self.inbox.take(Command.STOP) and self.state in RESTING:
+            await self._fire(Command.STOP)  # the stop asked for during the scene ends the session
         return ending
 
-    async def _scene(self) -> None:
-        await self._fire(Command.START)
-        await self._drive()
+    async def _settled(self) -> None:
+        if self._halt is not None:
+            await self._halted.wait()
 
-    async def _guarded(self, work: Any) -> None:
-        """Run ``work``; a failure stops the arm, journals a fault and enters ``fault``."""
+    async def _guarded(self, first: Awaitable[None]) -> None:
+        """Fire the first trigger and drive the skills; a failure stops the arm, journals a fault
+        and enters ``fault``."""
         try:
-            await work
+            await first
+            await self._drive()
         except asyncio.CancelledError:
             await self._cancel_run()
             raise
@@ -208,16 +198,27 @@ class Controller:
         run, self._run = self._run, None
         if run is not None:
             run.cancel()
-            await run.finished(ESTOP_SETTLE_S)
+            if not await run.finished(STOP_SETTLE_S):
+                log.warning(
+                    "%s: %s still unwinding after %.1f s", self.cell_id, run.skill.name, STOP_SETTLE_S
+                )
 
     async def _fault(self, exc: BaseException) -> None:
         await self._cancel_run()
+        await self._stop_arm()
+        self.events.emit(FaultRaised(str(exc), type(exc).__name__, self.rig.now()))
+        async with self._lock:
+            if self._halt is None:  # after an e-stop the cell stays stopped; the fault is journaled
+                await self.model.trigger(FAULT_TRIGGER)
+
+    async def _stop_arm(self) -> Exception | None:
+        """Command the arm's stop; the error, if the arm could not be told (logged, returned)."""
         try:
             await self.rig.arm.stop()
-        finally:
-            self.events.emit(FaultRaised(str(exc), type(exc).__name__, self.rig.now()))
-            async with self._lock:
-                await self.model.trigger(FAULT_TRIGGER)
+        except Exception as exc:
+            log.exception("%s: the arm's stop failed", self.cell_id)
+            return exc
+        return None
 
     # --- commands ----------------------------------------------------------------------------------
 
@@ -228,15 +229,16 @@ class Controller:
         except ValueError:
             return False, f"unknown command {name!r}"
         if command is Command.ESTOP:
-            await self.estop()
-            return True, "emergency stop: arm stopped"
-        if not await self.model.may_trigger(command):
+            return await self.estop()
+        async with self._lock:
+            applies = await self.model.may_trigger(command)
+        if not applies:
             return False, f"{name} is not valid in state {self.state}"
         if command is Command.START:
             if self.start_gate is None or self.start_gate.is_set():
                 return False, "this session starts its scenes itself"
             self.start_gate.set()
-        elif command is Command.STOP and self.state in (State.READY, State.DONE, State.FAILED):
+        elif command is Command.STOP and self.state in RESTING:
             await self._fire(Command.STOP)  # nothing runs: stop now
             if self.start_gate is not None:
                 self.start_gate.set()  # a scene waiting for start wakes up to end
@@ -245,21 +247,47 @@ class Controller:
         self.events.emit(CommandTaken(name, self.state, self.rig.now()))
         return True, "accepted"
 
-    async def estop(self) -> None:
-        """Stop the arm now, from any state; the cell ends in ``stopped`` and moves no more."""
-        self.events.emit(CommandTaken(Command.ESTOP, self.state, self.rig.now()))
-        self._estopped = True
+    async def estop(self) -> tuple[bool, str]:
+        """Stop the arm now, from any state; the cell ends in ``stopped`` and moves no more
+        (in ``fault`` if the arm could not be told to stop)."""
+        t, state = self.rig.now(), self.state
+        error = await self._stop_now(Ending.ESTOPPED, Command.ESTOP)
+        self.events.emit(CommandTaken(Command.ESTOP, state, t))
+        if error is not None:
+            return False, f"emergency stop: the arm's stop failed ({error}); the cell is in fault"
+        return True, "emergency stop: arm stopped"
+
+    async def interrupt(self, signal_name: str) -> None:
+        """A signal (SIGINT, SIGTERM): the same stop as an e-stop, journaled as an interruption."""
+        t, state = self.rig.now(), self.state
+        await self._stop_now(Ending.INTERRUPTED, INTERRUPT_TRIGGER)
+        self.events.emit(Interrupted(signal_name, state, t))
+
+    async def _stop_now(self, ending: Ending, trigger: str) -> Exception | None:
+        """Command the arm's stop, cancel the running skill (it runs no further step), wait for it
+        to unwind, enter ``stopped``. A second call sends the stop again and changes nothing else."""
+        first = self._halt is None
+        self._halt = self._halt or ending
         run = self._run
         if run is not None:
-            run.cancel()  # only a request: the skill runs no further step...
+            run.cancel()  # a request only: delivered at the skill's next await, after the stop below
+        error = await self._stop_arm()
+        if not first:
+            await self._halted.wait()
+            return error
         try:
-            await self.rig.arm.stop()  # ...and the arm's stop goes out at once
-        finally:
-            if run is not None:
-                await run.finished(ESTOP_SETTLE_S)
+            if run is not None and not await run.finished(STOP_SETTLE_S):
+                log.warning("%s: %s still unwinding after an e-stop", self.cell_id, run.skill.name)
             async with self._lock:
-                if self.state != State.STOPPED:
-                    await self.model.trigger(Command.ESTOP)
+                if error is not None:
+                    self.events.emit(
+                        FaultRaised(f"arm stop failed: {error}", type(error).__name__, self.rig.now())
+                    )
+                    await self.model.trigger(FAULT_TRIGGER)
+                elif self.state != State.STOPPED:
+                    await self.model.trigger(trigger)
+        finally:
             if self.start_gate is not None:
                 self.start_gate.set()
-            self._estop_done.set()
+            self._halted.set()
+        return error

@@ -5,9 +5,9 @@ and starts the state's skill, so a state is entered when its skill starts and le
 skill's outcome fires the next transition. Invalid triggers raise (``ignore_invalid_triggers=False``):
 nothing is ever silently dropped.
 
-Triggers are only ever fired one at a time (the controller holds a lock around each), so
-transitions' own cancellation of callbacks still running for the model never fires, and no
-``CancelledError`` can be swallowed inside a state change.
+Triggers are only ever fired one at a time (the controller holds a lock around each), and the
+machine leaves out transitions' cancellation of the firing task (``_Machine``): no
+``CancelledError`` is swallowed inside a state change.
 """
 
 from __future__ import annotations
@@ -28,6 +28,19 @@ class CellModel(Protocol):
     async def trigger(self, name: str) -> bool: ...
 
     async def may_trigger(self, name: str) -> bool: ...
+
+
+class _Machine(HierarchicalAsyncMachine):
+    """transitions' machine without its task bookkeeping.
+
+    ``process_context`` would register the firing task so that a later trigger from another task
+    cancels it, and it swallows a ``CancelledError`` aimed at the firing task. The controller fires
+    one trigger at a time under a lock, so there is nothing of transitions' to cancel, and a
+    cancellation must reach the task it was meant for.
+    """
+
+    async def process_context(self, func: Callable[[], Any], model: Any) -> Any:
+        return await self._process_async(func, model)
 
 
 class _Model:
@@ -52,7 +65,7 @@ def _with_callbacks(tree: list[Any], on_enter: EnterCallback) -> list[Any]:
 def build_machine(on_enter: EnterCallback) -> tuple[CellModel, HierarchicalAsyncMachine]:
     """A model in ``idle`` and its machine, with ``on_enter`` bound to every leaf state."""
     model = _Model()
-    machine = HierarchicalAsyncMachine(
+    machine = _Machine(
         model=model,
         states=_with_callbacks(states_tree(), on_enter),
         transitions=transitions_list(),

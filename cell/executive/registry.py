@@ -49,13 +49,8 @@ def skill_class(name: str) -> type[Skill]:
     return found
 
 
-def recovery_chains(config: Mapping[FailureKind, Sequence[str]]) -> dict[FailureKind, list[Skill]]:
-    """Each failure kind's recovery skills, built from their names (each named as the config does)."""
-    chains: dict[FailureKind, list[Skill]] = {}
-    for kind, names in config.items():
-        chains[kind] = []
-        for name in names:
-            skill = skill_class(name)()
-            skill.name = name
-            chains[kind].append(skill)
-    return chains
+def recovery_chains(
+    config: Mapping[FailureKind, Sequence[str]],
+) -> dict[FailureKind, list[tuple[str, Skill]]]:
+    """Each failure kind's recovery skills as (the config's name, the skill), in order."""
+    return {kind: [(name, skill_class(name)()) for name in names] for kind, names in config.items()}

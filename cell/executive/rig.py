@@ -16,11 +16,13 @@ from cell.camera_view import CameraView
 from cell.controller_params import ControllerParams
 from cell.events import EventStream
 from cell.executive.steps import joint_move_to
+from cell.hardware import CellDrivers
 from core import CellError, CellLayout, DriverError, ExecutionOutcome, FloatArray
 from drivers.base import Arm, Camera, Gripper, World
-from motion.collision import CellCollisionModel
+from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
 from motion.plan import PlanParams
+from motion.robots import robot_spec
 from perception.background import BackgroundModel
 from perception.pipeline import GraspDetector, PerceptionParams
 
@@ -57,6 +59,41 @@ class Rig:
     params: ControllerParams
     events: EventStream
     calibration: Calibration | None = None
+
+    @classmethod
+    def build(
+        cls,
+        cell_id: str,
+        drivers: CellDrivers,
+        layout: CellLayout,
+        perception: PerceptionParams,
+        motion: PlanParams,
+        params: ControllerParams,
+        events: EventStream,
+    ) -> Rig:
+        """The rig of a cell's drivers: the arm's kinematics and the cell's collision model.
+
+        Raises:
+            CellError: The cell has no arm or no gripper.
+        """
+        if drivers.arm is None or drivers.gripper is None:
+            raise CellError(f"{cell_id}: a controller needs an arm and a gripper")
+        kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
+        collision = CellCollisionModel(kin, layout_boxes(layout))
+        return cls(
+            cell_id,
+            drivers.arm,
+            drivers.gripper,
+            drivers.camera,
+            drivers.world,
+            kin,
+            collision,
+            layout,
+            perception,
+            motion,
+            params,
+            events,
+        )
 
     def now(self) -> float:
         """The drivers' clock [s]: the sim clock in simulation, monotonic time on hardware."""

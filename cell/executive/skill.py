@@ -43,7 +43,6 @@ class SkillRun:
 
     def __init__(self, skill: Skill, state: State, ctx: SkillContext) -> None:
         self.skill, self.state, self.ctx = skill, state, ctx
-        self.t_start = ctx.rig.now()
         self.task: asyncio.Task[Outcome] = asyncio.get_running_loop().create_task(
             self._main(), name=f"skill {skill.name} in {state.value}"
         )

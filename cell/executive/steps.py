@@ -45,7 +45,10 @@ async def run_step(
         try:
             result = await arm.execute(step.trajectory)
         except BaseException:
-            await arm.stop()
+            try:
+                await arm.stop()
+            except Exception:  # the motion's own error (or cancellation) is the one to report
+                log.exception("%s: stop after %s failed", arm.name, step.name)
             raise
         outcome = result.outcome
     elif step.gripper == "close":

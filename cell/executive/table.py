@@ -12,6 +12,7 @@ import enum
 from dataclasses import dataclass
 from typing import Any
 
+from cell.events import Ending
 from core import Phase
 
 
@@ -86,6 +87,7 @@ class Command(enum.StrEnum):
 
 
 FAULT_TRIGGER = "fault"
+INTERRUPT_TRIGGER = "interrupt"  # SIGINT / SIGTERM: stop like an e-stop, journaled as a signal
 CALIBRATE_TRIGGER = "calibrate"
 
 
@@ -126,6 +128,7 @@ OUTCOME_TABLE: tuple[Row, ...] = (
     _row(State.RETREAT, Outcome.RETREATED, State.CAPTURING),
     _row(State.RECOVERING, Outcome.RECOVERED, State.CAPTURING),
     _row(None, FAULT_TRIGGER, State.FAULT),
+    _row(None, INTERRUPT_TRIGGER, State.STOPPED),
 )
 
 # Which command applies in which state. ``pause`` and ``stop`` are accepted in any of their
@@ -145,15 +148,12 @@ COMMAND_TABLE: tuple[Row, ...] = (
 
 # Where deferred commands (pause, stop) take effect: when the skill of one of these states ends.
 BOUNDARY_STATES: frozenset[State] = frozenset({State.CALIBRATING, State.VERIFYING})
-# States whose work is done: the executive's loop stops driving when one is entered.
-RESTING_STATES: frozenset[State] = frozenset(
-    {State.IDLE, State.READY, State.DONE, State.FAILED, State.STOPPED, State.FAULT}
-)
-SCENE_ENDS: dict[State, str] = {
-    State.DONE: "cleared",
-    State.FAILED: "gave_up",
-    State.STOPPED: "stopped",
-    State.FAULT: "fault",
+# How a scene ended, by the state it came to rest in.
+ENDING_OF_STATE: dict[State, Ending] = {
+    State.DONE: Ending.CLEARED,
+    State.FAILED: Ending.GAVE_UP,
+    State.STOPPED: Ending.STOPPED,
+    State.FAULT: Ending.FAULT,
 }
 
 ROWS: tuple[Row, ...] = OUTCOME_TABLE + COMMAND_TABLE

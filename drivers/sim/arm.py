@@ -2,8 +2,11 @@
 
 ``execute`` streams the trajectory's samples to PyBullet's joint motors at their times, stepping
 physics in between, with the joints' rated efforts. A tracking error beyond the threshold (the arm
-hit something) becomes a protective stop, as a real controller's would. Cancelling ``execute``
-or calling ``stop`` brakes with a jerk-limited Ruckig profile to rest.
+hit something) becomes a protective stop, as a real controller's would. ``stop`` commands zero
+velocity at once (the motors hold where the arm is and brake it with their full effort, as a
+stop category 1 would); cancelling ``execute`` without a stop brakes along a jerk-limited Ruckig
+profile instead. The sim times of the last moving command and of the last stop are kept for the
+lab's ground truth (``last_moving_command_t``, ``stop_command_t``).
 """
 
 from __future__ import annotations
@@ -60,6 +63,8 @@ class SimArm(Arm):
         self._protective = False
         self._stop_requested = False
         self._model: ArmModel | None = None
+        self.last_moving_command_t: float | None = None  # sim time [s] of the last non-zero velocity target
+        self.stop_command_t: float | None = None  # sim time [s] of the last stop()
 
     @classmethod
     def from_params(cls, name: str, params: Any, context: DriverContext) -> SimArm:
@@ -113,6 +118,8 @@ class SimArm(Arm):
         self._protective = False
 
     def _hold(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        if v is not None and np.any(v):
+            self.last_moving_command_t = self.world.now
         p.setJointMotorControlArray(
             self.body,
             self._joint_index,
@@ -178,8 +185,7 @@ class SimArm(Arm):
                     steps += 1
                     if steps % YIELD_EVERY_STEPS == 0:
                         await asyncio.sleep(0)
-                if self._stop_requested:
-                    await self._brake()
+                if self._stop_requested:  # stop() already holds the arm where it was
                     return await self._result(ExecutionOutcome.STOPPED, t0)
                 q, _ = self._read()
                 if np.abs(q - trajectory.positions[i]).max() > self.params.tracking_error_rad:
@@ -197,7 +203,8 @@ class SimArm(Arm):
                 self._hold(trajectory.positions[-1])
                 self.world.step(int(0.05 / dt))
         except asyncio.CancelledError:
-            await self._brake()
+            if not self._stop_requested:  # a cancel alone is a controlled stop
+                await self._brake()
             raise
         return await self._result(ExecutionOutcome.COMPLETED, t0)
 
@@ -205,8 +212,9 @@ class SimArm(Arm):
         return ExecutionResult(outcome, await self.joint_state(), self.world.now - t0)
 
     async def stop(self) -> None:
-        """Ask a running ``execute`` to brake; with none running, hold the current position."""
+        """Zero velocity at once: hold the current position (a running ``execute`` ends STOPPED)."""
         self._stop_requested = True
+        self.stop_command_t = self.world.now
         q, _ = self._read()
         self._hold(q)
 

@@ -1,7 +1,7 @@
 """On seeded 8-object sim piles, at least 90 % of the visible objects get a validated grasp.
 
 Ground truth (the segmentation image) is used here to score, never by the pipeline
-(:mod:`drivers.sim.coverage`, also behind ``cell coverage``).
+(:mod:`cell.lab.coverage`, also behind ``cell coverage``).
 """
 
 from __future__ import annotations

@@ -13,6 +13,8 @@ from perception.pipeline import GraspDetector
 
 
 class Calibrate(Skill):
+    """Arm to observe, the background from empty-bin frames, the bin's image area and view."""
+
     name = "calibrate"
 
     async def run(self, ctx: SkillContext) -> Outcome:

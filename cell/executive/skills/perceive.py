@@ -15,7 +15,7 @@ from cell.executive.context import FailureMemory, Perceived, PerceptionJob, Skil
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
-from core import RGBDFrame
+from core import CellError, RGBDFrame
 from perception.types import Detection
 
 EMPTY_FRAMES_TO_CLEAR = 2  # a bin is cleared when this many frames in a row show no object
@@ -44,6 +44,8 @@ def start_job(rig: Rig, frame: RGBDFrame, memory: FailureMemory) -> PerceptionJo
 
 
 class Capture(Skill):
+    """One frame with the arm at observe (none if one was taken during the transfer)."""
+
     name = "capture"
 
     async def run(self, ctx: SkillContext) -> Outcome:
@@ -55,6 +57,9 @@ class Capture(Skill):
 
 
 class Detect(Skill):
+    """Perceive the frame (or wait for the perception running since the transfer) and say what
+    it shows: an attempt to verify, objects to plan for, or an empty bin."""
+
     name = "detect"
 
     async def run(self, ctx: SkillContext) -> Outcome:
@@ -70,7 +75,7 @@ class Detect(Skill):
         else:
             frame, scene.frame = scene.frame, None
             if frame is None:
-                raise RuntimeError("detecting entered without a captured frame")
+                raise CellError("detecting entered without a captured frame (a table error)")
             detection, seconds = await perceive(rig, frame, scene.memory)
             wait = seconds
             perceived = Perceived(frame, detection, 1000 * seconds, wait)

@@ -17,7 +17,7 @@ from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
 from cell.records import AttemptRecord
-from core import FailureKind
+from core import CellError, FailureKind
 from motion.errors import MotionError
 from motion.plan import PickPlan, plan_pick
 from perception.report import grasp_json
@@ -25,13 +25,15 @@ from perception.types import Detection, GraspPose
 
 
 class PlanPick(Skill):
+    """Begin an attempt from the latest detection and plan its best-ranked plannable grasp."""
+
     name = "plan"
 
     async def run(self, ctx: SkillContext) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
         perceived = scene.perceived
         if perceived is None:
-            raise RuntimeError("planning entered without a detection")
+            raise CellError("planning entered without a detection (a table error)")
         scene.attempts += 1
         detection = perceived.detection
         record = AttemptRecord(

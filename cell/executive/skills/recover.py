@@ -23,13 +23,13 @@ class Recover(Skill):
 
     name = "recover"
 
-    def __init__(self, chains: Mapping[FailureKind, Sequence[Skill]]) -> None:
+    def __init__(self, chains: Mapping[FailureKind, Sequence[tuple[str, Skill]]]) -> None:
         self.chains = chains
 
     async def run(self, ctx: SkillContext) -> Outcome:
         record = ctx.scene.current_attempt().record
-        for skill in self.chains.get(record.failure, ()) if record.failure is not None else ():
-            record.recovery.append(skill.name)
+        for name, skill in self.chains.get(record.failure, ()) if record.failure is not None else ():
+            record.recovery.append(name)  # as the config names it
             await skill.run(ctx)
         return Outcome.RECOVERED
 

@@ -16,10 +16,12 @@ from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.skills.perceive import emptiness
 from cell.executive.table import Outcome
-from core import FailureKind
+from core import CellError, FailureKind
 
 
 class Verify(Skill):
+    """Judge the attempt with the frame after it, close it, apply the stop rule."""
+
     name = "verify"
 
     async def run(self, ctx: SkillContext) -> Outcome:
@@ -27,7 +29,7 @@ class Verify(Skill):
         attempt = scene.current_attempt()
         following = scene.perceived
         if following is None:
-            raise RuntimeError("verifying entered without the next frame")
+            raise CellError("verifying entered without the next frame (a table error)")
         record = attempt.record
         if not attempt.judged:
             judge(rig, attempt, following)
@@ -41,6 +43,7 @@ class Verify(Skill):
             return Outcome.GAVE_UP
         if scene.attempts >= rig.params.max_attempts_per_scene:
             return Outcome.GAVE_UP
+        scene.empty_frames = 0  # the frame after an attempt starts the count (never ``cleared`` here)
         return emptiness(ctx, following.detection, Outcome.NEXT_ATTEMPT)
 
 
@@ -48,7 +51,7 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
     """Set the record's verdict of an executed pick from the frame after it."""
     grasp, record = attempt.grasp, attempt.record
     if grasp is None:
-        raise RuntimeError(f"attempt {record.index}: nothing was executed to verify")
+        raise CellError(f"attempt {record.index}: nothing was executed to verify (a table error)")
     background = rig.calibrated.background
     removed = region_gone(grasp, background.depth, following.frame.depth, rig.params.removal_margin_m)
     lost = objects_gone(
