@@ -19,13 +19,14 @@ import asyncio
 import contextlib
 import json
 import logging
+import re
 import time
 from collections.abc import Awaitable, Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import zenoh
-from pydantic import Field
+from pydantic import AfterValidator, Field
 
 from cell.executive.commands import command_names
 from cell.journal import json_default
@@ -37,11 +38,33 @@ log = logging.getLogger(__name__)
 SCHEMA = 1
 
 
+# A Zenoh locator: protocol/host:port (IPv6 in brackets), or a Unix socket path; metadata after ?.
+ENDPOINT = re.compile(
+    r"^(?:(?:tcp|udp|tls|quic|ws)/(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.\-]*):(?:\d{1,5})"
+    r"|unixsock-stream/\S+)(?:[?#]\S*)?$"
+)
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
+
+
+def _endpoint(value: str) -> str:
+    if not ENDPOINT.match(value) or (":" in value and _port(value) > 65535):
+        raise ValueError(f"{value!r} is not a Zenoh endpoint (e.g. tcp/127.0.0.1:7447)")
+    return value
+
+
+def _port(endpoint: str) -> int:
+    tail = endpoint.split("?", 1)[0].split("#", 1)[0].rsplit(":", 1)[-1]
+    return int(tail) if tail.isdigit() else 0
+
+
+Endpoint = Annotated[str, AfterValidator(_endpoint)]
+
+
 class BusParams(StrictParams):
     enabled: bool = True
     mode: Literal["peer", "client"] = "peer"
-    listen: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
-    connect: tuple[str, ...] = ()
+    listen: tuple[Endpoint, ...] = ("tcp/127.0.0.1:7447",)
+    connect: tuple[Endpoint, ...] = ()
     prefix: str | None = Field(None, description="key prefix; default pickcell/<cell_id>")
     metrics_period_s: float = Field(1.0, gt=0.0, le=60.0)
     camera_rate_hz: float = Field(0.0, ge=0.0, le=30.0, description="camera/rgb JPEG rate; 0 = off")
@@ -53,6 +76,25 @@ class BusParams(StrictParams):
     )
     zenoh_config: str | None = Field(
         None, description="a Zenoh JSON5 config file applied first (authentication, TLS, access control)"
+    )
+
+
+def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | None:
+    """A warning when the bus listens beyond loopback with nobody to authenticate commands."""
+    if not params.enabled:
+        return None
+    exposed = [e for e in params.listen if e.startswith(("tcp/", "udp/", "tls/", "quic/", "ws/"))]
+    exposed = [e for e in exposed if not any(f"/{h}:" in e for h in LOOPBACK_HOSTS)]
+    if not exposed:
+        return None
+    if params.zenoh_config:
+        with contextlib.suppress(ConfigError):
+            user = zenoh_config(params, base_dir).get_json("transport/auth/usrpwd/user")
+            if user not in ("null", '""'):
+                return None
+    return (
+        f"bus.listen {exposed} is reachable beyond this machine and nothing authenticates commands: "
+        "anyone on the network can stop or start the cell (bus.zenoh_config: docs/zenoh.md, Security)"
     )
 
 

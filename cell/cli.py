@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 from cell.allocator import keep_freed_memory
+from cell.checks import check_reach
 from cell.commands import (
     cmd_bench_bus,
     cmd_bench_cycle,
@@ -48,7 +49,10 @@ EXIT_USER_ERROR = 2
 
 def cmd_check(args: argparse.Namespace) -> int:
     config = load_config(args.config)
+    check_reach(config)
     print(yaml.safe_dump(config.resolved(), sort_keys=False), end="")
+    for warning in config.warnings():
+        print(f"warning: {warning}", file=sys.stderr)
     print(f"# {config.path}: valid", file=sys.stderr)
     return 0
 

@@ -24,11 +24,15 @@ def _with_overrides(config: CellConfig, args: argparse.Namespace) -> CellConfig:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from cell.checks import check_reach
     from cell.lab.scenario import sim_stage  # fills the bin of a sim cell; None on hardware
     from cell.progress import RunView
     from cell.run import run_session
 
     config = _with_overrides(load_config(args.config), args)
+    check_reach(config)
+    for warning in config.warnings():
+        print(f"warning: {warning}", file=sys.stderr)
     seed = config.seed if args.seed is None else args.seed
     result = run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start, stage=sim_stage)
     if result.how is not Ending.CLEARED and result.how is not Ending.GAVE_UP:

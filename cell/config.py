@@ -16,7 +16,8 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, Field
 
-from cell.bus import BusParams
+from cell.bus import BusParams, exposure_warning
+from cell.checks import check_camera_view
 from cell.controller_params import ControllerParams
 from core.errors import ConfigError
 from core.layout import CellLayout
@@ -90,6 +91,11 @@ class CellConfig:
         sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
         return dataclasses.replace(self, drivers=sections)
 
+    def warnings(self) -> list[str]:
+        """What is valid but unsafe (``cell check`` and ``cell run`` print it)."""
+        exposure = exposure_warning(self.bus, self.path.parent)
+        return [f"{self.path}: {exposure}"] if exposure else []
+
     def resolved(self) -> dict[str, Any]:
         """The config with every default filled in, as plain data (for printing and snapshots)."""
         out: dict[str, Any] = {"cell_id": self.cell_id, "seed": self.seed}
@@ -142,6 +148,7 @@ def load_config(path: Path | str) -> CellConfig:
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
     _check_robot_base(path, drivers)
+    check_camera_view(path, drivers["camera"].params, top.layout)
     return CellConfig(
         path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller, top.bus
     )

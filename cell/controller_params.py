@@ -6,6 +6,7 @@ from typing import Annotated
 
 from pydantic import AfterValidator, Field, field_validator
 
+from cell.executive.health import HealthParams
 from core import FailureKind, StrictParams
 
 
@@ -40,6 +41,7 @@ class ControllerParams(StrictParams):
         0.06, ge=0.0, description="arm links as balls of this radius when testing the camera's view [m]"
     )
     min_region_px_cleared: int = Field(30, ge=1, description="smaller leftovers do not count as objects [px]")
+    health: HealthParams = Field(HealthParams(), description="when a frame is unusable (docs/reliability.md)")
     recovery: dict[FailureKind, tuple[SkillName, ...]] = Field(
         default_factory=lambda: dict(DEFAULT_RECOVERY),
         description="failure kind -> recovery skills run in order (built-in names or module:Class); "

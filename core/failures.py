@@ -20,4 +20,5 @@ class FailureKind(enum.StrEnum):
     MULTIPLE_OBJECTS = "multiple_objects"  # more than one object left the bin
     NAN_DEPTH = "nan_depth"  # every candidate had invalid depth under it
     NOT_REMOVED = "not_removed"  # held through transfer, yet the region is still in the bin
+    CAMERA_BLIND = "camera_blind"  # the frame was unusable (blind, stale or frozen)
     FAULT = "fault"  # a device failed

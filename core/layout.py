@@ -6,19 +6,24 @@ against it) and a real cell (where it is measured). World frame: table top at z 
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import Field
 
 from core.params import StrictParams
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
+Length = Annotated[float, Field(gt=0.0)]  # a size: strictly positive [m]
+Size2 = tuple[Length, Length]
+Size3 = tuple[Length, Length, Length]
 
 
 class BinParams(StrictParams):
     """An open box on the table. Sizes are inner dimensions [m]."""
 
     center: Vec2 = Field(description="xy of the bin floor's centre in the world [m]")
-    inner_size: Vec2 = (0.40, 0.30)
+    inner_size: Size2 = (0.40, 0.30)
     wall_height: float = Field(0.10, gt=0.0, le=0.5)
     wall_thickness: float = Field(0.01, gt=0.0, le=0.1)
     floor_thickness: float = Field(0.01, gt=0.0, le=0.1)
@@ -29,11 +34,11 @@ class BoxParams(StrictParams):
     """A static box: centre [m] and full extents [m] (e.g. the camera mount)."""
 
     center: Vec3
-    size: Vec3
+    size: Size3
 
 
 class CellLayout(StrictParams):
-    table_size: Vec3 = Field((1.6, 1.6, 0.05), description="full extents [m]; its top is z = 0")
+    table_size: Size3 = Field((1.6, 1.6, 0.05), description="full extents [m]; its top is z = 0")
     table_center: Vec2 = (0.3, 0.0)
     pick_bin: BinParams = BinParams(center=(0.45, -0.25))
     place_bin: BinParams = BinParams(center=(0.45, 0.30), inner_size=(0.30, 0.25))

@@ -70,7 +70,7 @@ def _describe(error: Any, model: type[BaseModel]) -> tuple[list[str | int], str]
         return loc, reason
     if error["type"] == "missing":
         return loc, "required key is missing"
-    reason = str(error["msg"])
+    reason = str(error["msg"]).removeprefix("Value error, ")
     if "input" in error and error["type"] not in ("model_type", "dict_type"):
         reason += f" (got {error['input']!r})"
     return loc, reason

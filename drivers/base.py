@@ -14,15 +14,17 @@ from __future__ import annotations
 import asyncio
 import logging
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Protocol, Self, runtime_checkable
 
 from pydantic import BaseModel
 
 from core import (
     ArmModel,
+    CameraIntrinsics,
     DriverError,
     DriverTimeout,
     ExecutionResult,
+    FloatArray,
     GripResult,
     JointState,
     JointTrajectory,
@@ -30,6 +32,21 @@ from core import (
 )
 
 log = logging.getLogger(__name__)
+
+
+@runtime_checkable
+class DeclaresPose(Protocol):
+    """Camera parameters that fix where the camera looks before it connects (a hand-eye result,
+    a sim camera's pose): ``cell check`` tests that it sees the whole pick bin."""
+
+    def T_world_camera(self) -> FloatArray: ...
+
+
+@runtime_checkable
+class DeclaresIntrinsics(Protocol):
+    """Camera parameters that fix the image before it connects (a sim camera's size and FOV)."""
+
+    def declared_intrinsics(self) -> CameraIntrinsics: ...
 
 
 class Driver(ABC):

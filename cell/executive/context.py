@@ -93,6 +93,7 @@ class SceneContext:
 
     Attributes:
         frame: The last frame captured and not yet perceived.
+        frame_problem: Why that frame cannot be decided from (None: it can).
         job: A frame captured during the motion, being perceived.
         perceived: The latest frame with its detection.
         attempt: The attempt in progress (planned, executing, or waiting for its verification).
@@ -106,6 +107,7 @@ class SceneContext:
     wall0: float = field(default_factory=time.perf_counter)
     memory: FailureMemory = field(default_factory=FailureMemory)
     frame: RGBDFrame | None = None
+    frame_problem: str | None = None
     job: PerceptionJob | None = None
     perceived: Perceived | None = None
     attempt: Attempt | None = None

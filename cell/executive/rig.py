@@ -12,12 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cell.camera_view import CameraView
+from cell.camera_view import CameraView, pick_bin_roi
 from cell.controller_params import ControllerParams
 from cell.events import EventStream
+from cell.executive.health import frame_problem
 from cell.executive.steps import joint_move_to
 from cell.hardware import CellDrivers
-from core import CellError, CellLayout, DriverError, ExecutionOutcome, FloatArray
+from core import CellError, CellLayout, DriverError, ExecutionOutcome, FloatArray, RGBDFrame
 from drivers.base import Arm, Camera, Gripper, World
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
@@ -59,6 +60,8 @@ class Rig:
     params: ControllerParams
     events: EventStream
     calibration: Calibration | None = None
+    last_frame: RGBDFrame | None = None  # the camera's previous frame, for the frozen check
+    bad_frames: int = 0  # unusable frames in a row
 
     @classmethod
     def build(
@@ -111,6 +114,29 @@ class Rig:
         if self.calibration is None:
             raise CellError(f"{self.cell_id}: not calibrated")
         return self.calibration
+
+    async def capture(self) -> tuple[RGBDFrame, str | None]:
+        """A frame and, if it cannot be decided from, why (blind, stale, frozen); charges the
+        camera's frame period.
+
+        Raises:
+            DriverError: The camera failed, or gave ``health.max_bad_frames`` unusable frames in
+                a row (a camera fault).
+        """
+        frame = await self.camera.capture()
+        health = self.params.health
+        roi = self.calibration.detector.roi if self.calibration is not None else None
+        if roi is None:
+            roi = pick_bin_roi(self.layout, frame)
+        problem = frame_problem(frame, self.last_frame, roi, self.now(), health)
+        self.last_frame = frame
+        self.charge(self.params.camera_frame_s)
+        self.bad_frames = self.bad_frames + 1 if problem else 0
+        if self.bad_frames >= health.max_bad_frames:
+            raise DriverError(
+                self.camera.name, f"{self.bad_frames} unusable frames in a row, the last {problem}"
+            )
+        return frame, problem
 
     @property
     def place_position(self) -> FloatArray:

@@ -63,6 +63,7 @@ class Outcome(enum.StrEnum):
     CLEARED = "cleared"  # two frames in a row without an object
     NEXT_ATTEMPT = "next_attempt"
     GAVE_UP = "gave_up"  # the stop rule, or the attempt cap
+    RECAPTURE = "recapture"  # the last frame was unusable: look again
     PLANNED = "planned"
     FAILED = "failed"  # the attempt failed (its kind is in the record): recover
     REACHED = "reached"
@@ -116,6 +117,7 @@ OUTCOME_TABLE: tuple[Row, ...] = (
     _row(State.VERIFYING, Outcome.NEXT_ATTEMPT, State.PLANNING),
     _row(State.VERIFYING, Outcome.LOOKS_EMPTY, State.CAPTURING),
     _row(State.VERIFYING, Outcome.GAVE_UP, State.FAILED),
+    _row(State.VERIFYING, Outcome.RECAPTURE, State.CAPTURING),
     _row(State.PLANNING, Outcome.PLANNED, State.APPROACH),
     _row(State.PLANNING, Outcome.FAILED, State.RECOVERING),
     _row(State.APPROACH, Outcome.REACHED, State.GRASP),

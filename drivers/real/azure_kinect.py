@@ -21,6 +21,7 @@ from core.errors import DriverError
 from core.params import StrictParams
 from drivers.base import Camera
 from drivers.real.arm_guard import SerialWorker
+from drivers.real.clock import arrival_stamp
 from drivers.real.hand_eye import HandEyeParams, depth_to_metres
 from drivers.registry import DriverContext
 from drivers.vendor import VendorModule
@@ -115,7 +116,8 @@ class AzureKinectCamera(Camera):
         raw = np.asarray(
             cv2.remap(capture.transformed_depth, map_x, map_y, cv2.INTER_NEAREST), dtype=np.uint16
         )
-        return bgr[:, :, ::-1].copy(), depth_to_metres(raw, 0.001), float(capture.color_timestamp_usec) / 1e6
+        # The device's timestamps run on its own clock: the frame is stamped on arrival.
+        return bgr[:, :, ::-1].copy(), depth_to_metres(raw, 0.001), arrival_stamp()
 
     async def _capture(self) -> RGBDFrame:
         assert self._worker is not None and self._intrinsics is not None

@@ -21,6 +21,7 @@ from core.errors import DriverError
 from core.params import StrictParams
 from drivers.base import Camera
 from drivers.real.arm_guard import SerialWorker
+from drivers.real.clock import arrival_stamp, from_wall_clock
 from drivers.real.hand_eye import HandEyeParams, depth_to_metres
 from drivers.registry import DriverContext
 from drivers.vendor import VendorModule
@@ -137,11 +138,14 @@ class RealSenseCamera(Camera):
         elif rgb.ndim == 3 and rgb.shape[2] == 4:
             rgb = rgb[:, :, :3]
         raw = np.asanyarray(depth.get_data())
+        domain = str(frames.get_frame_timestamp_domain())
+        wall = "system_time" in domain or "global_time" in domain  # the host's wall clock [ms]
+        stamp = from_wall_clock(float(frames.get_timestamp()) / 1000.0) if wall else arrival_stamp()
         return (
             np.ascontiguousarray(rgb, dtype=np.uint8),
             depth_to_metres(raw, self._depth_scale),
             intrinsics,
-            float(frames.get_timestamp()) / 1000.0,
+            stamp,
         )
 
     async def _capture(self) -> RGBDFrame:

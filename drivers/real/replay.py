@@ -15,6 +15,7 @@ hand-eye calibration from this section.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any, ClassVar
@@ -26,6 +27,7 @@ from core import CameraIntrinsics, RGBDFrame
 from core.errors import ConfigError, DriverError
 from core.params import StrictParams
 from drivers.base import Camera
+from drivers.real.clock import arrival_stamp
 from drivers.real.hand_eye import PoseXyzRpy
 from drivers.registry import DriverContext
 
@@ -152,11 +154,12 @@ class ReplayCamera(Camera):
 
     async def _capture(self) -> RGBDFrame:
         if self._bag is not None:
-            return await self._bag.capture()
+            return dataclasses.replace(await self._bag.capture(), timestamp=arrival_stamp())
         if self.index >= len(self.frames):
             if not self.params.loop:
                 raise DriverError(self.name, f"recording exhausted after {len(self.frames)} frames")
             self.index = 0
-        frame = read_frame(self.frames[self.index])
+        # Recorded times are history: a replayed frame is stamped when it is handed over.
+        frame = dataclasses.replace(read_frame(self.frames[self.index]), timestamp=arrival_stamp())
         self.index += 1
         return frame

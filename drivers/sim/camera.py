@@ -59,6 +59,13 @@ class SimKinectParams(StrictParams):
     calibration_error: CalibrationErrorParams = CalibrationErrorParams()
     seed: int = Field(0, description="noise seed; reseed() sets it per scene")
 
+    def T_world_camera(self) -> npt.NDArray[np.float64]:
+        """The calibrated (nominal) pose of the optical frame."""
+        return T_from_xyz_rpy(self.pose.xyz, self.pose.rpy)
+
+    def declared_intrinsics(self) -> CameraIntrinsics:
+        return intrinsics_from_fov(self.width, self.height, self.horizontal_fov_deg)
+
 
 def intrinsics_from_fov(width: int, height: int, horizontal_fov_deg: float) -> CameraIntrinsics:
     """Ideal pinhole intrinsics with square pixels and a centred principal point."""

@@ -129,13 +129,20 @@ class FakeBin:
 
 
 class FakeCamera(Camera):
-    """Renders the bin; each capture takes ``capture_s`` [s] of the fake clock (exposure, transfer)."""
+    """Renders the bin with a depth sensor's noise (``noise_m`` [m] std, seeded: no two frames are
+    alike); each capture takes ``capture_s`` [s] of the fake clock (exposure, transfer)."""
 
     Params: ClassVar[type[StrictParams]] = StrictParams
 
-    def __init__(self, bin_: FakeBin, world: FakeWorld, capture_s: float = 0.0) -> None:
+    def __init__(
+        self, bin_: FakeBin, world: FakeWorld, capture_s: float = 0.0, noise_m: float = 0.0005
+    ) -> None:
         super().__init__("fake_camera")
         self.bin, self.world, self.seq, self.capture_s = bin_, world, 0, capture_s
+        self.noise_m = noise_m
+        self.rng = np.random.default_rng(0)
+        self.breakdown: Callable[[RGBDFrame, RGBDFrame | None], RGBDFrame] | None = None  # (frame, last)
+        self.last: RGBDFrame | None = None
 
     async def _connect(self) -> None: ...
     async def _disconnect(self) -> None: ...
@@ -144,7 +151,12 @@ class FakeCamera(Camera):
         self.seq += 1
         self.world.t += self.capture_s
         rgb = np.full((K.height, K.width, 3), 120, np.uint8)
-        return RGBDFrame(rgb, self.bin.depth(), K, self.bin.T_world_camera, self.world.now, self.seq - 1)
+        depth = self.bin.depth() + self.rng.normal(0.0, self.noise_m, (K.height, K.width)).astype(np.float32)
+        frame = RGBDFrame(rgb, depth, K, self.bin.T_world_camera, self.world.now, self.seq - 1)
+        if self.breakdown is not None:
+            frame = self.breakdown(frame, self.last)
+        self.last = frame
+        return frame
 
 
 class FakeArm(Arm):

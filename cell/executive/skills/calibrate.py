@@ -8,6 +8,7 @@ from cell.executive.context import SkillContext
 from cell.executive.rig import Calibration
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
+from core import RGBDFrame
 from perception.background import make_background
 from perception.pipeline import GraspDetector
 
@@ -20,10 +21,11 @@ class Calibrate(Skill):
     async def run(self, ctx: SkillContext) -> Outcome:
         rig = ctx.rig
         await rig.move_to_observe()
-        frames = []
-        for _ in range(rig.params.background_frames):
-            frames.append(await rig.camera.capture())
-            rig.charge(rig.params.camera_frame_s)
+        frames: list[RGBDFrame] = []
+        while len(frames) < rig.params.background_frames:  # unusable frames are skipped (a fault
+            frame, problem = await rig.capture()  # after health.max_bad_frames in a row)
+            if problem is None:
+                frames.append(frame)
         background = make_background(frames, rig.perception.background)
         detector = GraspDetector(rig.perception, background)
         detector.roi = pick_bin_roi(rig.layout, frames[0])

@@ -44,12 +44,14 @@ class ExecutePhase(Skill):
                 continue
             if name is StepName.RELEASE:
                 attempt.held_before_release = await rig.holding()
-            if name is attempt.capture_at and scene.job is None:
+            if name is attempt.capture_at and scene.job is None and scene.frame is None:
                 # The arm has left the camera's view: capture now, perceive while the arm goes on.
-                frame = await rig.camera.capture()
-                rig.charge(rig.params.camera_frame_s)
-                scene.job = start_job(rig, frame, scene.memory)
-                record.windows["next_perception_wall"] = scene.job.wall
+                frame, problem = await rig.capture()
+                if problem is None:
+                    scene.job = start_job(rig, frame, scene.memory)
+                    record.windows["next_perception_wall"] = scene.job.wall
+                else:  # nothing to perceive: detecting will say so
+                    scene.frame, scene.frame_problem = frame, problem
             if name in TRANSFER_STEPS:
                 record.windows.setdefault("transfer_wall", [time.time(), 0.0])
             run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)

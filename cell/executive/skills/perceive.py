@@ -15,7 +15,7 @@ from cell.executive.context import FailureMemory, Perceived, PerceptionJob, Skil
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
-from core import CellError, RGBDFrame
+from core import CellError, FailureKind, RGBDFrame
 from perception.types import Detection
 
 EMPTY_FRAMES_TO_CLEAR = 2  # a bin is cleared when this many frames in a row show no object
@@ -49,10 +49,9 @@ class Capture(Skill):
     name = "capture"
 
     async def run(self, ctx: SkillContext) -> Outcome:
-        scene, rig = ctx.scene, ctx.rig
-        if scene.job is None:  # else the frame was taken during the transfer
-            scene.frame = await rig.camera.capture()
-            rig.charge(rig.params.camera_frame_s)
+        scene = ctx.scene
+        if scene.job is None and scene.frame is None:  # else it was taken during the transfer
+            scene.frame, scene.frame_problem = await ctx.rig.capture()
         return Outcome.CAPTURED
 
 
@@ -64,6 +63,8 @@ class Detect(Skill):
 
     async def run(self, ctx: SkillContext) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
+        if scene.job is None and scene.frame is not None and scene.frame_problem is not None:
+            return unusable(ctx, scene.frame, scene.frame_problem)
         if scene.job is not None:
             job, scene.job = scene.job, None
             detection, seconds = await job.future
@@ -85,6 +86,21 @@ class Detect(Skill):
         if scene.attempt is not None:
             return Outcome.TO_VERIFY
         return emptiness(ctx, detection, Outcome.DETECTED)
+
+
+def unusable(ctx: SkillContext, frame: RGBDFrame, problem: str) -> Outcome:
+    """A frame nothing can be decided from: the attempt waiting for it (or a new one, begun from
+    it) fails as ``camera_blind``, and the count of empty frames starts again."""
+    from cell.executive.skills.plan import begin_attempt  # planning begins attempts too
+
+    scene = ctx.scene
+    scene.frame, scene.frame_problem, scene.perceived = None, None, None
+    scene.empty_frames = 0
+    nothing = Detection([], [], [], reason=problem)
+    attempt = scene.attempt or begin_attempt(ctx, Perceived(frame, nothing, 0.0, 0.0))
+    if not attempt.judged:
+        attempt.record.failure, attempt.record.detail = FailureKind.CAMERA_BLIND, problem
+    return Outcome.TO_VERIFY
 
 
 def bin_empty(ctx: SkillContext, detection: Detection) -> bool:

@@ -12,7 +12,7 @@ from collections import Counter
 
 from cell.camera_view import split_for_capture
 from cell.events import AttemptStarted
-from cell.executive.context import Attempt, SkillContext
+from cell.executive.context import Attempt, Perceived, SkillContext
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
@@ -34,18 +34,8 @@ class PlanPick(Skill):
         perceived = scene.perceived
         if perceived is None:
             raise CellError("planning entered without a detection (a table error)")
-        scene.attempts += 1
-        detection = perceived.detection
-        record = AttemptRecord(
-            scene.attempts,
-            perceived.frame.seq,
-            perception_ms=perceived.perception_ms,
-            wait_s=perceived.wait_s,
-            t_start=rig.now(),
-            rejected=rejection_counts(detection),
-        )
-        attempt = scene.attempt = Attempt(record, perceived)
-        rig.events.emit(AttemptStarted(scene.scene, record.index, perceived.frame, detection))
+        attempt = begin_attempt(ctx, perceived)
+        record, detection = attempt.record, perceived.detection
         if not detection.grasps:
             nan = record.rejected.get("nan_depth", 0)
             only_nan = nan > 0 and nan == sum(record.rejected.values())
@@ -68,6 +58,23 @@ class PlanPick(Skill):
         else:
             attempt.steps = list(plan.steps)
         return Outcome.PLANNED
+
+
+def begin_attempt(ctx: SkillContext, perceived: Perceived) -> Attempt:
+    """The scene's next attempt, from this frame and its detection (journaled as it begins)."""
+    scene, detection = ctx.scene, perceived.detection
+    scene.attempts += 1
+    record = AttemptRecord(
+        scene.attempts,
+        perceived.frame.seq,
+        perception_ms=perceived.perception_ms,
+        wait_s=perceived.wait_s,
+        t_start=ctx.rig.now(),
+        rejected=rejection_counts(detection),
+    )
+    attempt = scene.attempt = Attempt(record, perceived)
+    ctx.rig.events.emit(AttemptStarted(scene.scene, record.index, perceived.frame, detection))
+    return attempt
 
 
 async def plan_first(

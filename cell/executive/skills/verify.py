@@ -27,22 +27,25 @@ class Verify(Skill):
     async def run(self, ctx: SkillContext) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
         attempt = scene.current_attempt()
-        following = scene.perceived
-        if following is None:
-            raise CellError("verifying entered without the next frame (a table error)")
+        following = scene.perceived  # None: the frame after the attempt was unusable
         record = attempt.record
         if not attempt.judged:
+            if following is None:
+                raise CellError("verifying an executed pick without the next frame (a table error)")
             judge(rig, attempt, following)
             if not record.success and attempt.grasp is not None:
                 scene.memory.add(attempt.grasp)
         record.cycle_s = rig.now() - record.t_start
         scene.attempt = None
         rig.events.emit(AttemptEnded(scene.scene, record))
-        scene.consecutive_failures = 0 if record.success else scene.consecutive_failures + 1
+        if record.failure is not FailureKind.CAMERA_BLIND:  # not an action: the camera's health counts it
+            scene.consecutive_failures = 0 if record.success else scene.consecutive_failures + 1
         if scene.consecutive_failures >= rig.params.max_consecutive_failures:
             return Outcome.GAVE_UP
         if scene.attempts >= rig.params.max_attempts_per_scene:
             return Outcome.GAVE_UP
+        if following is None:
+            return Outcome.RECAPTURE
         scene.empty_frames = 0  # the frame after an attempt starts the count (never ``cleared`` here)
         return emptiness(ctx, following.detection, Outcome.NEXT_ATTEMPT)
 

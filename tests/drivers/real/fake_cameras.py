@@ -87,6 +87,9 @@ def install_realsense(monkeypatch: pytest.MonkeyPatch, scene: ScriptedScene) -> 
         def get_timestamp(self) -> float:
             return 1000.0 * scene.frames / 30.0  # [ms]
 
+        def get_frame_timestamp_domain(self) -> str:
+            return "timestamp_domain.hardware_clock"  # the camera's own clock, as by default
+
     class config:  # noqa: N801
         def __init__(self) -> None:
             self.streams: list[Any] = []
