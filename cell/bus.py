@@ -159,6 +159,7 @@ class CellBus:
         self._queries: asyncio.Queue[tuple[str, Any]] | None = None
         self._worker: asyncio.Task[None] | None = None
         self.on_command: CommandHandler | None = None
+        self.lost = False  # the session failed under the cell (publishing stopped)
         self.state_of: Callable[[], str] = lambda: "unknown"
         self.metrics_of: Callable[[], dict[str, Any]] = dict
 
@@ -216,7 +217,8 @@ class CellBus:
     async def _reply(self, name: str, query: Any) -> None:
         try:
             reply = await self._answer(name, query)
-            query.reply(query.key_expr, json.dumps(reply, default=json_default))
+            own = f"{self.prefix}/status" if name == "status" else f"{self.prefix}/cmd/{name}"
+            query.reply(own, json.dumps(reply, default=json_default))  # each reply under its own key
         except Exception:  # a bad query must not end the bus
             log.exception("%s: query %s failed", self.cell_id, name)
         finally:
@@ -246,9 +248,21 @@ class CellBus:
         self.publish_bytes(key, payload.encode())
 
     def publish_bytes(self, key: str, payload: bytes) -> None:
+        """Put ``payload`` on ``key``; a lost session is logged once and the cell goes on."""
         publisher = self._publishers.get(key)
-        if publisher is not None:
+        if publisher is None or self.lost:
+            return
+        try:
             publisher.put(payload)
+        except Exception as exc:  # the session is gone (a link loss): never stop the cell for it
+            self.lost = True
+            log.warning("%s: bus lost (%s); the cell goes on without it", self.cell_id, exc)
+
+    def sever(self) -> None:
+        """Lose the session abruptly, as a failed link would (fault injection)."""
+        if self._session is not None:
+            with contextlib.suppress(Exception):
+                self._session.close()
 
     async def close(self) -> None:
         """Undeclare everything and close the session; safe to call more than once."""
@@ -263,5 +277,6 @@ class CellBus:
         self._declared = []
         self._publishers = {}
         if self._session is not None:
-            self._session.close()
+            with contextlib.suppress(Exception):  # already closed by a lost link
+                self._session.close()
             self._session = None

@@ -135,7 +135,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
     from rich.console import Console
 
-    from cell.lab.scenario_report import plot_report, print_report
+    from cell.lab.scenario_report import plot_faults, plot_report, print_report
     from cell.lab.scenario_runner import run_suite
     from cell.lab.scenario_suite import load_suite
 
@@ -148,8 +148,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         attempts = result["attempts"]
         ok = sum(a["success"] for a in attempts)
         state = "cleared" if result["cleared"] else f"{result['left']} left"
+        injected = (
+            f"{result['injected']['name']}: ends {result['injected']['state']}, "
+            if "injected" in result
+            else ""
+        )
         console.print(
-            f"[{done:>3}/{total}] {result['robot']:<6} seed {result['seed']:>5}: "
+            f"[{done:>3}/{total}] {result['robot']:<6} seed {result['seed']:>5}: {injected}"
             f"{ok}/{len(attempts)} attempts ok, {result['placed']}/{result['objects']} placed, {state}"
             + (f", fault: {result['fault']}" if result["fault"] else "")
         )
@@ -157,6 +162,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     workers = args.workers or os.cpu_count() or 1
     report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer)
     plot_report(report, Path(report["folder"]) / "report.png")
+    if report.get("faults"):
+        plot_faults(report["faults"], Path(report["folder"]) / "report_faults.png")
     if args.json:
         brief = {
             **{k: v for k, v in report.items() if k != "robots"},

@@ -19,6 +19,7 @@ from pydantic import BaseModel, Field
 from cell.bus import BusParams, exposure_warning
 from cell.checks import check_camera_view
 from cell.controller_params import ControllerParams
+from cell.faults import FaultSpec
 from core.errors import ConfigError
 from core.layout import CellLayout
 from core.params import StrictParams, validate_params
@@ -44,6 +45,7 @@ class CellConfigFile(StrictParams):
     controller: ControllerParams = ControllerParams()
     bus: BusParams = BusParams()
     perception: PerceptionParams = PerceptionParams()
+    faults: tuple[FaultSpec, ...] = Field((), description="sim only: faults to inject (docs/reliability.md)")
 
 
 @dataclass(frozen=True)
@@ -74,6 +76,7 @@ class CellConfig:
     motion: PlanParams
     controller: ControllerParams
     bus: BusParams
+    faults: tuple[FaultSpec, ...] = ()
 
     def with_world(self, *, objects: int | None = None, **update: Any) -> CellConfig:
         """A copy with the sim world's parameters updated (``objects`` sets the scene's count).
@@ -106,6 +109,8 @@ class CellConfig:
         out["controller"] = self.controller.model_dump(mode="json")
         out["bus"] = self.bus.model_dump(mode="json")
         out["perception"] = self.perception.model_dump(mode="json")
+        if self.faults:
+            out["faults"] = [f.model_dump(mode="json") for f in self.faults]
         return out
 
 
@@ -149,8 +154,19 @@ def load_config(path: Path | str) -> CellConfig:
         drivers[kind] = DriverSection(name, params)
     _check_robot_base(path, drivers)
     check_camera_view(path, drivers["camera"].params, top.layout)
+    if top.faults and "world" not in drivers:
+        raise ConfigError(path, "faults", "fault injection is for simulated cells (a world section)")
     return CellConfig(
-        path, top.cell_id, top.seed, drivers, top.perception, top.layout, top.motion, top.controller, top.bus
+        path,
+        top.cell_id,
+        top.seed,
+        drivers,
+        top.perception,
+        top.layout,
+        top.motion,
+        top.controller,
+        top.bus,
+        top.faults,
     )
 
 

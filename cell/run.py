@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
-from cell.bus_link import attached_bus
+from cell.bus_link import BusLink, attached_bus
 from cell.config import CellConfig
 from cell.detection_images import DetectionImages
 from cell.events import CellEvent, Ending, EventStream, FaultRaised, SessionEnded
@@ -34,9 +34,14 @@ from cell.session import SessionReport, new_session, report
 
 
 class SceneStage(Protocol):
-    """Fills the pick bin for each scene and watches it (the simulator's side of a session)."""
+    """Fills the pick bin for each scene and watches it (the simulator's side of a session).
 
-    def prepare(self) -> None:
+    ``drivers`` are the ones the controller drives: the sim's, or wrappers that inject faults.
+    """
+
+    drivers: CellDrivers
+
+    def prepare(self, bus: BusLink | None) -> None:
         """The empty cell, before calibration takes the background."""
 
     def begin(self, scene: int, seed: int) -> None:
@@ -46,7 +51,7 @@ class SceneStage(Protocol):
         """The scene is over: record what is where."""
 
 
-StageFactory = Callable[[CellDrivers, Journal, EventStream], SceneStage | None]
+StageFactory = Callable[[CellConfig, CellDrivers, Journal, EventStream], SceneStage | None]
 
 
 class SessionView(Protocol):
@@ -103,17 +108,18 @@ class _Run:
 
     async def main(self) -> None:
         self._main = asyncio.current_task()
+        stage = self.stage(self.config, self.drivers, self.journal, self.events) if self.stage else None
+        drivers = stage.drivers if stage is not None else self.drivers
         with self._signals():
-            async with connected(self.drivers), attached_bus(self.config, self.events, self.journal) as bus:
-                controller = self.controller = self._controller()
+            async with connected(drivers), attached_bus(self.config, self.events, self.journal) as bus:
+                controller = self.controller = self._controller(drivers)
                 if bus is not None:
                     bus.connect(controller)
-                stage = self.stage(self.drivers, self.journal, self.events) if self.stage else None
                 self.events.subscribe(MetricsFeed(self.journal.records, self.events).on_event)
                 if self.signal_name is not None:  # arrived while the drivers connected: nothing moved
                     await controller.interrupt(self.signal_name)
                 if stage is not None:
-                    stage.prepare()
+                    stage.prepare(bus)
                 await controller.calibrate()
                 endings: list[Ending] = []
                 for scene in range(self.scenes):
@@ -121,16 +127,18 @@ class _Run:
                         break
                     if stage is not None:
                         stage.begin(scene, self.seed + scene)
-                    endings.append(await controller.run_scene(scene))
-                    self.ran += 1
-                    if stage is not None:
-                        stage.end(scene)
+                    try:
+                        endings.append(await controller.run_scene(scene))
+                    finally:  # a faulted scene is scored as it stands
+                        self.ran += 1
+                        if stage is not None:
+                            stage.end(scene)
                 self.how = session_ending(controller, endings)
 
-    def _controller(self) -> Controller:
+    def _controller(self, drivers: CellDrivers) -> Controller:
         c = self.config
         controller = Controller(
-            c.cell_id, self.drivers, c.layout, c.perception, c.motion, c.controller, self.events
+            c.cell_id, drivers, c.layout, c.perception, c.motion, c.controller, self.events
         )
         if self.wait_for_start:
             controller.start_gate = asyncio.Event()

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from cell.executive.commands import CommandInbox
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
-from core import CellError, RGBDFrame, StepName
+from core import CellError, FailureKind, RGBDFrame, StepName
 from motion.plan import PickPlan, Step
 from perception.types import Detection, GraspPose
 
@@ -115,6 +115,15 @@ class SceneContext:
     consecutive_failures: int = 0
     empty_frames: int = 0
     cleared: bool = False
+
+    def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
+        """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""
+        attempt, self.attempt = self.attempt, None
+        if attempt is None:
+            return None
+        attempt.record.failure, attempt.record.detail = kind, detail
+        attempt.record.cycle_s = now - attempt.record.t_start
+        return attempt.record
 
     def current_attempt(self) -> Attempt:
         """Raises:

@@ -1,15 +1,12 @@
 """The executive: the state machine runs the cell, one skill per state.
 
-Entering a state starts its skill in a task (the state's ``on_enter``); when the skill ends, its
-outcome is the trigger the executive fires next, and the outcome table says where that leads. A
-state without a skill (ready, done, failed, stopped, fault) rests. Commands come from the command
-table: ``pause`` and ``stop`` wait in the inbox for the next boundary, ``resume`` and ``stop``
-end the paused hold, and ``estop`` (like a signal) acts at once from any state: the arm's stop is
-commanded, the running skill is cancelled (it runs no further step), and the machine goes to
-``stopped``; nothing moves after.
-
-It decides only from what real hardware gives it (DESIGN.md section 3) and reports everything on
-the event stream. Triggers are fired one at a time under a lock, from whichever task fires them.
+Entering a state starts its skill in a task (the state's ``on_enter``); the skill's outcome is the
+trigger fired next, and the outcome table says where it leads. A state without a skill rests.
+``pause`` and ``stop`` wait in the inbox for the next boundary, ``resume`` and ``stop`` end the
+paused hold; ``estop`` (like a signal) acts at once from any state: the arm's stop is commanded,
+the running skill cancelled (it runs no further step), the machine goes to ``stopped``; nothing
+moves after. It decides only from what real hardware gives it (DESIGN.md section 3), reports on
+the event stream, and fires triggers one at a time under a lock, from whichever task fires them.
 """
 
 from __future__ import annotations
@@ -22,6 +19,7 @@ from typing import Any
 
 from cell.controller_params import ControllerParams
 from cell.events import (
+    AttemptEnded,
     CommandTaken,
     Ending,
     EventStream,
@@ -48,7 +46,7 @@ from cell.executive.table import (
     State,
 )
 from cell.hardware import CellDrivers
-from core import CellError, CellLayout, DriverError
+from core import CellError, CellLayout, DriverError, FailureKind
 from motion.plan import PlanParams
 from perception.pipeline import PerceptionParams
 
@@ -163,13 +161,15 @@ class Controller:
             return self._halt or ENDING_OF_STATE[State(self.state)]
         context = self.scene = SceneContext(scene, self.rig.now())
         self.events.emit(SceneStarted(scene, context.t_start))
-        await self._guarded(self._fire(Command.START))
-        await self._settled()
-        ending = self._halt or ENDING_OF_STATE.get(State(self.state), Ending.FAULT)
-        duration, wall = self.rig.now() - context.t_start, time.perf_counter() - context.wall0
-        self.events.emit(
-            SceneEnded(scene, context.cleared, context.attempts, duration, wall, ending, self.rig.now())
-        )
+        try:
+            await self._guarded(self._fire(Command.START))
+            await self._settled()
+        finally:  # a fault ends the scene too: it is journaled how
+            ending = self._halt or ENDING_OF_STATE.get(State(self.state), Ending.FAULT)
+            duration, wall = self.rig.now() - context.t_start, time.perf_counter() - context.wall0
+            self.events.emit(
+                SceneEnded(scene, context.cleared, context.attempts, duration, wall, ending, self.rig.now())
+            )
         if self.inbox.take(Command.STOP) and self.state in RESTING:
             await self._fire(Command.STOP)  # the stop asked for during the scene ends the session
         return ending
@@ -207,6 +207,9 @@ class Controller:
         await self._cancel_run()
         await self._stop_arm()
         self.events.emit(FaultRaised(str(exc), type(exc).__name__, self.rig.now()))
+        cut = self.scene.cut_short(FailureKind.FAULT, str(exc), self.rig.now()) if self.scene else None
+        if cut is not None and self.scene is not None:  # the attempt the fault cut short
+            self.events.emit(AttemptEnded(self.scene.scene, cut))
         async with self._lock:
             if self._halt is None:  # after an e-stop the cell stays stopped; the fault is journaled
                 await self.model.trigger(FAULT_TRIGGER)

@@ -9,12 +9,17 @@ sees any of it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+from cell.bus_link import BusLink
+from cell.config import CellConfig
 from cell.events import AttemptEnded, CellEvent, EventStream
 from cell.hardware import CellDrivers
 from cell.journal import Journal
-from drivers.base import Camera
+from cell.lab.faults import FaultInjector, with_faults
+
+if TYPE_CHECKING:  # the sim is imported only where a session has one
+    from drivers.sim import SimWorld
 
 
 class TruthRecorder:
@@ -69,14 +74,24 @@ class TruthRecorder:
 
 
 class SimStage:
-    """A session's scenes in the simulator: seeded scenes in, ground truth journaled beside."""
+    """A session's scenes in the simulator: seeded scenes in, ground truth journaled beside; with
+    the config's ``faults``, the drivers the controller drives are wrapped to inject them."""
 
-    def __init__(self, world: Any, camera: Camera, journal: Journal, events: EventStream) -> None:
-        self.world, self.camera, self.journal = world, camera, journal
-        self.truth = TruthRecorder(world, journal)
+    def __init__(
+        self, config: CellConfig, sim: CellDrivers, world: SimWorld, journal: Journal, events: EventStream
+    ) -> None:
+        self.world, self.camera, self.arm, self.journal = world, sim.camera, sim.arm, journal
+        self.truth = TruthRecorder(self.world, journal)
         events.subscribe(self.truth.on_event)
+        self.drivers = sim
+        self.injector: FaultInjector | None = None
+        if config.faults:
+            self.drivers, self.injector = with_faults(sim, config.faults, journal, lambda: self.world.now)
+            events.subscribe(self.injector.on_event)
 
-    def prepare(self) -> None:
+    def prepare(self, bus: BusLink | None) -> None:
+        if self.injector is not None:
+            self.injector.bus = bus
         self.world.rebuild()  # the empty cell, for the background
 
     def begin(self, scene: int, seed: int) -> None:
@@ -92,9 +107,21 @@ class SimStage:
 
     def end(self, scene: int) -> None:
         self.truth.scene_ended()
+        # When the sim arm last got a moving target, and its last stop command (sim time [s]):
+        # the stop paths' tests check that nothing moved after a stop.
+        self.journal.write(
+            "arm_truth",
+            scene=scene,
+            last_moving_command_t=getattr(self.arm, "last_moving_command_t", None),
+            stop_command_t=getattr(self.arm, "stop_command_t", None),
+        )
+        if self.injector is not None:
+            self.journal.write("fault_truth", scene=scene, faults=self.injector.truth())
 
 
-def sim_stage(drivers: CellDrivers, journal: Journal, events: EventStream) -> SimStage | None:
+def sim_stage(
+    config: CellConfig, drivers: CellDrivers, journal: Journal, events: EventStream
+) -> SimStage | None:
     """The stage of a simulated cell; None for a cell without a sim world (a real one)."""
     if drivers.world is None:
         return None
@@ -102,4 +129,4 @@ def sim_stage(drivers: CellDrivers, journal: Journal, events: EventStream) -> Si
 
     if not isinstance(drivers.world, SimWorld):
         return None
-    return SimStage(drivers.world, drivers.camera, journal, events)
+    return SimStage(config, drivers, drivers.world, journal, events)

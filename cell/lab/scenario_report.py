@@ -56,7 +56,40 @@ def print_report(report: dict[str, Any], console: Console) -> None:
     console.print(table)
     if paper:
         console.print(f"paper: {paper.get('source', '')} {paper.get('note', '')}".rstrip())
+    if report.get("faults"):
+        print_faults(report["faults"], console)
     console.print(f"report: {report['folder']}/report.json and report.png")
+
+
+def _yes(value: bool) -> str:
+    return "[green]yes[/]" if value else "[red]no[/]"
+
+
+def print_faults(rows: list[dict[str, Any]], console: Console) -> None:
+    """A fault suite's table: how each injected fault ended (docs/reliability.md)."""
+    safe = sum(r["safe"] for r in rows)
+    table = Table(title=f"faults: {safe} of {len(rows)} ended safe")
+    for name in ("fault", "robot", "seed", "fired", "ends in", "session", "arm stopped after"):
+        table.add_column(
+            name, justify="left" if name in ("fault", "robot", "ends in", "session") else "right"
+        )
+    for name in ("journal complete", "report recomputes", "safe"):
+        table.add_column(name, justify="center")
+    for r in rows:
+        after = r["arm_stopped_after_s"]
+        table.add_row(
+            r["name"],
+            r["robot"],
+            str(r["seed"]),
+            _yes(r["fired"]),
+            str(r["state"]),
+            r["ended"],
+            "-" if after is None else f"{after:.3f} s",
+            _yes(r["journal_complete"]),
+            _yes(r["report_recomputes"]),
+            _yes(r["safe"]),
+        )
+    console.print(table)
 
 
 def plot_report(report: dict[str, Any], path: Path) -> None:
@@ -76,8 +109,8 @@ def plot_report(report: dict[str, Any], path: Path) -> None:
         cis = [report["robots"][r][key]["ci95"] or [0.0, 0.0] for r in robots]
         err = np.array(
             [
-                [v - lo for v, (lo, _) in zip(values, cis, strict=True)],
-                [hi - v for v, (_, hi) in zip(values, cis, strict=True)],
+                [max(0.0, v - lo) for v, (lo, _) in zip(values, cis, strict=True)],
+                [max(0.0, hi - v) for v, (_, hi) in zip(values, cis, strict=True)],
             ]
         )
         ax_rates.bar(x + (i - 1) * width, values, width, yerr=err, capsize=3, label=label)
@@ -108,6 +141,32 @@ def plot_report(report: dict[str, Any], path: Path) -> None:
     ax_fail.set_title("failure kinds")
     if kinds:
         ax_fail.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_faults(rows: list[dict[str, Any]], path: Path) -> None:
+    """A fault suite at a glance: per fault, how long until the controller stopped the arm (sim
+    clock), and how the cell ended; green where the fault ended safe, red where it did not."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 0.45 * len(rows) + 1.2))
+    names = [f"{r['name']} (seed {r['seed']})" for r in rows]
+    after = [r["arm_stopped_after_s"] or 0.0 for r in rows]
+    colours = ["#3a9a5b" if r["safe"] else "#c0392b" for r in rows]
+    y = list(range(len(rows)))[::-1]
+    ax.barh(y, after, color=colours)
+    for yi, r, a in zip(y, rows, after, strict=True):
+        stopped = "arm not stopped: went on" if r["arm_stopped_after_s"] is None else f"{a:.2f} s"
+        ax.text(a, yi, f"  {stopped}; ends {r['state']}", va="center", fontsize=8)
+    ax.set_yticks(y, names, fontsize=8)
+    ax.set_xlabel("fault to the controller's arm stop [s, sim clock]")
+    ax.set_xlim(0, max([*after, 1.0]) * 1.6)
+    ax.set_title(f"injected faults: {sum(r['safe'] for r in rows)} of {len(rows)} ended safe")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -22,6 +22,7 @@ from typing import Any
 from cell.allocator import keep_freed_memory
 from cell.executive.controller import CellFault
 from cell.journal import read_journal
+from cell.lab.fault_score import fault_row
 from cell.lab.scenario_score import SceneScore, score_scene, summarise
 from cell.lab.scenario_suite import Suite, load_suite
 from cell.session import JOURNAL
@@ -38,6 +39,7 @@ class SceneJob:
     seed: int
     folder: str
     scorer: str | None = None
+    fault: int | None = None  # a fault suite: which of its faults this scene injects
 
 
 def _quiet_worker() -> None:
@@ -58,7 +60,9 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
     from cell.lab.scenario import sim_stage
     from cell.run import run_session
 
-    config = load_suite(job.suite_path).config_for(job.robot, job.scorer)
+    suite = load_suite(job.suite_path)
+    fault = suite.faults[job.fault] if job.fault is not None else None
+    config = suite.config_for(job.robot, job.scorer, fault)
     root = Path(job.folder)
     error = ""
     try:
@@ -73,6 +77,14 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
     result = {"robot": job.robot, "session": str(sessions[0]) if sessions else "", **score.as_json()}
     if error and not result["fault"]:
         result["fault"] = error
+    if fault is not None:
+        folder = sessions[0] if sessions else None
+        result["injected"] = {
+            "fault_index": job.fault,
+            "name": fault.label,
+            "kind": fault.kind,
+            **fault_row(folder),
+        }
     return result
 
 
@@ -107,11 +119,26 @@ def run_suite(
         raise ConfigError(suite.path, "seeds", f"{scenes} scenes asked, the suite lists {len(suite.seeds)}")
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     out = root / f"scenario-{suite.name}{'-' + scorer if scorer else ''}-{stamp}"
-    jobs = [
-        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer)
-        for robot in robots
-        for seed in seeds
-    ]
+    if suite.faults:  # a fault suite: each seed's scene once per fault
+        jobs = [
+            SceneJob(
+                str(suite.path),
+                robot,
+                seed,
+                str(out / robot / f"fault{i:02d}" / f"seed{seed:05d}"),
+                scorer,
+                i,
+            )
+            for robot in robots
+            for i in range(len(suite.faults))
+            for seed in seeds
+        ]
+    else:
+        jobs = [
+            SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer)
+            for robot in robots
+            for seed in seeds
+        ]
     results: list[dict[str, Any]] = []
     started = time.perf_counter()
     with ProcessPoolExecutor(
@@ -123,7 +150,7 @@ def run_suite(
             results.append(result)
             if on_scene is not None:
                 on_scene(result, done, len(jobs))
-    report = {
+    report: dict[str, Any] = {
         "suite": suite.name,
         "suite_file": str(suite.path),
         "description": suite.description,
@@ -135,9 +162,19 @@ def run_suite(
         "folder": str(out),
         "robots": _by_robot(results, robots),
     }
+    if suite.faults:
+        report["faults"] = fault_rows(results)
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
     return report
+
+
+def fault_rows(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A fault suite's table: one row per injected fault and scene, in the suite's order."""
+    rows = [
+        {"robot": r["robot"], "seed": r["seed"], "session": r["session"], **r["injected"]} for r in results
+    ]
+    return sorted(rows, key=lambda r: (r["robot"], r["fault_index"], r["seed"]))
 
 
 def _by_robot(results: list[dict[str, Any]], robots: Sequence[str]) -> dict[str, Any]:
@@ -167,5 +204,9 @@ def rescore(folder: Path) -> dict[str, Any]:
             score = score_scene(read_journal(journal), scene["seed"])
             results.append({"robot": robot, "session": scene["session"], **score.as_json()})
     report["robots"] = _by_robot(results, list(report["robots"]))
+    if report.get("faults"):
+        report["faults"] = [
+            {**row, **fault_row(Path(row["session"]) if row["session"] else None)} for row in report["faults"]
+        ]
     path.write_text(json.dumps(report, indent=2), encoding="utf-8")
     return report

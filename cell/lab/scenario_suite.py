@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import BaseModel, Field, model_validator
 
 from cell.config import CellConfig, DriverSection, load_config, read_yaml
+from cell.faults import FaultSpec
 from core.errors import ConfigError
 from core.params import StrictParams, validate_params
 from drivers.sim.camera import CalibrationErrorParams, SimKinectParams
@@ -70,6 +71,10 @@ class SuiteFile(StrictParams):
     robot_scene: dict[str, dict[str, Any]] = Field(
         default_factory=dict, description="robot name -> further world.scene overrides for that robot only"
     )
+    faults: list[FaultSpec] = Field(
+        default_factory=list,
+        description="a fault suite: each seed's scene once per fault (docs/reliability.md)",
+    )
 
     @model_validator(mode="after")
     def _no_object_set_in_scene(self) -> SuiteFile:
@@ -90,6 +95,7 @@ class Suite:
         seeds: One scene per seed, in order.
         robots: Robot name -> sim config path.
         robot_scene: Robot name -> scene overrides for that robot only (a smaller bin).
+        faults: A fault suite's faults, injected one per scene (empty: a plain suite).
     """
 
     path: Path
@@ -101,8 +107,9 @@ class Suite:
     seeds: tuple[int, ...]
     robots: dict[str, Path]
     robot_scene: dict[str, dict[str, Any]]
+    faults: tuple[FaultSpec, ...] = ()
 
-    def config_for(self, robot: str, scorer: str | None = None) -> CellConfig:
+    def config_for(self, robot: str, scorer: str | None = None, fault: FaultSpec | None = None) -> CellConfig:
         """The robot's sim config with this suite's scene, objects and camera applied (and
         ``scorer`` replacing the config's grasp scorer, for comparisons).
 
@@ -126,13 +133,19 @@ class Suite:
         drivers = dict(base.drivers)
         drivers["world"] = DriverSection(world.driver, world.params.model_copy(update={"scene": scene}))
         drivers["camera"] = DriverSection(camera.driver, camera.params.model_copy(update=cam_update))
-        bus = base.bus.model_copy(update={"enabled": False})  # scenes run in parallel processes
+        # Scenes run in parallel processes: no bus, but where the fault is losing it (then on a
+        # port of its own, chosen by the system).
+        bus_loss = fault is not None and fault.kind == "bus_loss"
+        bus = base.bus.model_copy(
+            update={"enabled": bus_loss, "listen": ("tcp/127.0.0.1:0",), "subscriber_wait_s": 0.0}
+        )
         perception = base.perception
         if scorer is not None:
             perception = validate_params(
                 PerceptionParams, {**perception.model_dump(), "scorer": scorer}, base.path, ("perception",)
             )
-        return dataclasses.replace(base, drivers=drivers, bus=bus, perception=perception)
+        faults = (fault,) if fault is not None else ()
+        return dataclasses.replace(base, drivers=drivers, bus=bus, perception=perception, faults=faults)
 
 
 def _merged(
@@ -191,5 +204,14 @@ def load_suite(path: Path | str) -> Suite:
     if not seeds:
         raise ConfigError(path, "seeds", "no seeds listed")
     return Suite(
-        path, top.name, top.description, top.paper, scene, camera, seeds, robots, dict(top.robot_scene)
+        path,
+        top.name,
+        top.description,
+        top.paper,
+        scene,
+        camera,
+        seeds,
+        robots,
+        dict(top.robot_scene),
+        tuple(top.faults),
     )

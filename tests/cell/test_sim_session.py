@@ -119,3 +119,18 @@ def test_sigkill_mid_session_leaves_a_journal_that_reports(tmp_path: Path) -> No
     metrics = json.loads(result.stdout)
     assert metrics["attempts"] == len(journaled) >= 2
     assert metrics["successes"] == sum(1 for r in journaled if r["success"])
+
+
+def test_a_blind_sim_camera_never_says_cleared(tmp_path: Path) -> None:
+    # Every depth pixel dropped: calibration finds no usable frame and the cell faults at once.
+    text = (REPO / "configs" / "ur5_sim.yaml").read_text().replace("dropout_rate: 0.002", "dropout_rate: 1.0")
+    config = tmp_path / "blind.yaml"
+    config.write_text(text)
+    os.chdir(tmp_path)
+    assert main(["run", str(config), "--objects", "3"]) == 1
+    (folder,) = list((tmp_path / "runs").iterdir())
+    records = read_journal(folder / "journal.jsonl")
+    assert not [r for r in records if r["kind"] == "scene_end" and r["cleared"]]
+    (fault,) = [r for r in records if r["kind"] == "fault"]
+    assert "blind" in fault["error"]
+    assert json.loads((folder / "summary.json").read_text())["ended"] == "fault"

@@ -1,0 +1,290 @@
+"""Fault injection for simulated cells: the sim drivers wrapped at their interfaces, each fault
+armed when the controller's events reach its trigger (docs/reliability.md).
+
+The wrappers change only what a failing device would change — a frame's pixels or time, a
+motion that ends early, a grip that does not happen, a width that reads wrong, an error — so the
+controller meets the fault as it would on hardware. Ground truth for the report (when a fault
+fired, when the controller then commanded the arm's stop) is journaled beside the controller's
+records as ``fault_truth`` at the end of the scene.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+
+from cell.bus_link import BusLink
+from cell.events import AttemptStarted, CellEvent, StateChanged
+from cell.faults import FaultSpec
+from cell.hardware import CellDrivers
+from cell.journal import Journal
+from core import (
+    ArmModel,
+    DriverError,
+    ExecutionOutcome,
+    ExecutionResult,
+    GripResult,
+    JointState,
+    JointTrajectory,
+    RGBDFrame,
+    StrictParams,
+)
+from drivers.base import Arm, Camera, Gripper
+
+Clock = Callable[[], float]
+
+
+class FaultyCamera(Camera):
+    """The sim camera with the camera faults: dropout, NaN, frozen and delayed frames, an error."""
+
+    Params: ClassVar[type[StrictParams]] = StrictParams
+
+    def __init__(self, inner: Camera, clock: Clock, seed: int = 0) -> None:
+        super().__init__(inner.name)
+        self.inner, self.clock = inner, clock
+        self.struck_t: float | None = None  # when the fault first changed a frame [s]
+        self.fault: FaultSpec | None = None
+        self.frames_left = 0
+        self.last: RGBDFrame | None = None
+        self.rng = np.random.default_rng(seed)
+
+    def inject(self, fault: FaultSpec) -> None:
+        self.fault, self.frames_left = fault, fault.frames
+
+    async def _connect(self) -> None:
+        await self.inner.setup()
+
+    async def _disconnect(self) -> None:
+        await self.inner.shutdown()
+
+    async def describe(self) -> dict[str, str]:
+        return await self.inner.describe()
+
+    async def _capture(self) -> RGBDFrame:
+        fault = self.fault
+        if fault is not None and fault.kind == "camera_error":
+            self.fault, self.struck_t = None, self.clock()
+            raise DriverError(self.name, "injected: no frame (the camera's link is down)")
+        frame = await self.inner.capture()
+        if fault is not None and self.frames_left > 0:
+            self.struck_t = self.struck_t if self.struck_t is not None else self.clock()
+            self.frames_left -= 1
+            frame = self._broken(frame, fault)
+            if self.frames_left == 0:
+                self.fault = None
+        self.last = frame
+        return frame
+
+    def _broken(self, frame: RGBDFrame, fault: FaultSpec) -> RGBDFrame:
+        if fault.kind == "camera_frozen":
+            return self.last or frame
+        if fault.kind == "camera_delay":
+            return dataclasses.replace(frame, timestamp=frame.timestamp - fault.delay_s)
+        depth = frame.depth.copy()
+        if fault.kind == "camera_nan":
+            depth[:] = np.nan
+        else:  # camera_dropout
+            depth[self.rng.random(depth.shape) < fault.dropout_share] = np.nan
+        return dataclasses.replace(frame, depth=depth)
+
+
+class FaultyArm(Arm):
+    """The sim arm with the arm faults: a protective stop or a link failure ``after_s`` into the
+    next motion (the robot stops itself either way). Records when the controller commands stops."""
+
+    Params: ClassVar[type[StrictParams]] = StrictParams
+
+    def __init__(self, inner: Arm, clock: Clock) -> None:
+        super().__init__(inner.name)
+        self.inner, self.clock = inner, clock
+        self.fault: FaultSpec | None = None
+        self.struck_t: float | None = None  # when the armed fault hit a motion [s]
+        self.stop_times: list[float] = []  # the controller's stop commands [s]
+        self._protective = False
+
+    def inject(self, fault: FaultSpec) -> None:
+        self.fault = fault
+
+    async def _connect(self) -> None:
+        await self.inner.setup()
+
+    async def _disconnect(self) -> None:
+        await self.inner.shutdown()
+
+    async def describe(self) -> dict[str, str]:
+        return await self.inner.describe()
+
+    @property
+    def model(self) -> ArmModel:
+        return self.inner.model
+
+    async def joint_state(self) -> JointState:
+        return await self.inner.joint_state()
+
+    @property
+    def protective_stop(self) -> bool:
+        return self._protective or self.inner.protective_stop
+
+    async def recover(self) -> None:
+        await self.inner.recover()
+        self._protective = False
+
+    async def stop(self) -> None:
+        self.stop_times.append(self.clock())
+        await self.inner.stop()
+
+    async def execute(self, trajectory: JointTrajectory) -> ExecutionResult:
+        if self._protective:
+            raise DriverError(self.name, "in protective stop: recover before moving")
+        fault, self.fault = self.fault, None
+        if fault is None:
+            return await self.inner.execute(trajectory)
+        motion = asyncio.ensure_future(self.inner.execute(trajectory))
+        t0 = self.clock()
+        try:
+            while not motion.done() and self.clock() - t0 < fault.after_s:
+                await asyncio.sleep(0)  # the sim arm yields as it steps
+        except asyncio.CancelledError:
+            motion.cancel()
+            await asyncio.wait({motion})
+            raise
+        self.struck_t = self.clock()
+        if not motion.done():
+            await self.inner.stop()  # the robot stops itself
+        result = await motion
+        if fault.kind == "arm_error":
+            raise DriverError(self.name, "injected: the robot's link failed mid-motion (it stopped itself)")
+        self._protective = True
+        return ExecutionResult(ExecutionOutcome.PROTECTIVE_STOP, result.final_state, result.duration_s)
+
+
+class FaultyGripper(Gripper):
+    """The sim gripper with the gripper faults: a close that does not happen, a width sensor
+    that reads wide, an error."""
+
+    Params: ClassVar[type[StrictParams]] = StrictParams
+
+    def __init__(self, inner: Gripper, clock: Clock) -> None:
+        super().__init__(inner.name)
+        self.inner, self.clock = inner, clock
+        self.struck_t: float | None = None  # when the fault first changed what the gripper did [s]
+        self.fault: FaultSpec | None = None
+        self.width_offset_m = 0.0
+
+    def inject(self, fault: FaultSpec) -> None:
+        if fault.kind == "gripper_wrong_width":
+            self.width_offset_m = fault.width_offset_m  # from now on
+            self.struck_t = self.clock()
+        else:
+            self.fault = fault
+
+    async def _connect(self) -> None:
+        await self.inner.setup()
+
+    async def _disconnect(self) -> None:
+        await self.inner.shutdown()
+
+    async def describe(self) -> dict[str, str]:
+        return await self.inner.describe()
+
+    async def open(self, width: float) -> None:
+        await self.inner.open(width)
+
+    async def close(self, force: float) -> GripResult:
+        fault, self.fault = self.fault, None
+        if fault is not None:
+            self.struck_t = self.clock()
+        if fault is not None and fault.kind == "gripper_error":
+            raise DriverError(self.name, "injected: the gripper does not answer")
+        if fault is not None and fault.kind == "gripper_no_close":
+            return GripResult(await self.width(), False, force)  # the fingers never moved
+        grip = await self.inner.close(force)
+        return dataclasses.replace(grip, width=grip.width + self.width_offset_m)
+
+    async def width(self) -> float:
+        return await self.inner.width() + self.width_offset_m
+
+
+class FaultInjector:
+    """Subscriber: fires each fault when its attempt (and phase) comes, journals that it did."""
+
+    def __init__(
+        self,
+        faults: tuple[FaultSpec, ...],
+        camera: FaultyCamera,
+        arm: FaultyArm,
+        gripper: FaultyGripper,
+        journal: Journal,
+        clock: Clock,
+    ) -> None:
+        self.pending = list(faults)
+        self.fired: dict[int, float] = {}  # index in ``faults`` -> when it fired [s]
+        self.faults = faults
+        self.camera, self.arm, self.gripper = camera, arm, gripper
+        self.journal, self.clock = journal, clock
+        self.bus: BusLink | None = None
+        self.begun = 0  # attempts begun in this scene
+
+    def on_event(self, event: CellEvent) -> None:
+        if isinstance(event, AttemptStarted):
+            self.begun = event.index
+            self._fire_due(None)
+        elif isinstance(event, StateChanged):
+            planning = event.state == "running_planning"  # the next attempt is about to begin
+            self._fire_due(event.state, self.begun + 1 if planning else self.begun)
+
+    def _fire_due(self, state: str | None, attempt: int | None = None) -> None:
+        attempt = self.begun if attempt is None else attempt
+        for fault in list(self.pending):
+            if fault.at_attempt == attempt and fault.state == state:
+                self.pending.remove(fault)
+                self._fire(fault, attempt, state)
+
+    def _fire(self, fault: FaultSpec, attempt: int, state: str | None) -> None:
+        t = self.clock()
+        self.fired[self.faults.index(fault)] = t
+        self.journal.write(
+            "fault_injected", name=fault.label, fault=fault.kind, attempt=attempt, state=state, t=t
+        )
+        if fault.kind.startswith("camera_"):
+            self.camera.inject(fault)
+        elif fault.kind.startswith("arm_"):
+            self.arm.inject(fault)
+        elif fault.kind.startswith("gripper_"):
+            self.gripper.inject(fault)
+        elif self.bus is not None:  # bus_loss
+            self.bus.bus.sever()
+
+    def truth(self) -> list[dict[str, Any]]:
+        """Per fault: when it fired, when it struck (the device first misbehaved), and the
+        controller's first stop command for the arm after that (sim time [s])."""
+        rows = []
+        for i, fault in enumerate(self.faults):
+            fired = self.fired.get(i)
+            struck = {
+                "arm": self.arm.struck_t,
+                "camera": self.camera.struck_t,
+                "gripper": self.gripper.struck_t,
+            }
+            hit = struck.get(fault.kind.split("_")[0], fired)
+            stop = next((t for t in self.arm.stop_times if hit is not None and t >= hit), None)
+            rows.append(
+                {"name": fault.label, "fault": fault.kind, "fired_t": fired, "hit_t": hit, "arm_stop_t": stop}
+            )
+        return rows
+
+
+def with_faults(
+    drivers: CellDrivers, faults: tuple[FaultSpec, ...], journal: Journal, clock: Clock, seed: int = 0
+) -> tuple[CellDrivers, FaultInjector]:
+    """The drivers the controller is to drive, wrapped for ``faults``, and their injector."""
+    if drivers.arm is None or drivers.gripper is None:
+        raise DriverError("faults", "fault injection needs an arm and a gripper")
+    camera, arm = FaultyCamera(drivers.camera, clock, seed), FaultyArm(drivers.arm, clock)
+    gripper = FaultyGripper(drivers.gripper, clock)
+    injector = FaultInjector(faults, camera, arm, gripper, journal, clock)
+    return CellDrivers(camera, drivers.world, arm, gripper), injector

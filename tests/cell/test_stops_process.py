@@ -1,0 +1,164 @@
+"""The stop paths over real ``cell run`` processes, where the bugs live: an e-stop over the bus, SIGINT
+and SIGTERM, each at 20 seeded random instants of a session (calibration, perception, planning,
+motion), with every payload an e-stop may carry; and a wildcard query that must stop nothing.
+
+Each stop must be answered (the e-stop within 1 s of wall time), leave no moving command to the
+sim arm after it (within one control period of sim time), journal how the session ended, write
+its summary, and let the process exit with its code.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from cell.journal import read_journal
+from cell.monitor import open_session
+from tests.conftest import UR5_SIM
+
+RUNS = 20
+FIRST_PORT = 17700
+CONTROL_PERIOD_S = 1 / 120  # motion.control_dt_s of the UR5 cell
+PAYLOADS = (None, b"garbage{", b'"stop"', b'{"reason": "operator"}', b"\xff\xfe")  # all must stop it
+
+
+@dataclass(frozen=True)
+class Stopped:
+    """What one stopped session left behind."""
+
+    code: int
+    reply: dict | None
+    reply_s: float | None
+    records: list[dict]
+    summary: dict
+
+
+def config_for(tmp: Path, port: int) -> Path:
+    """The UR5 cell on its own bus port, with the heuristic scorer (no torch to load)."""
+    text = UR5_SIM.read_text().replace("cell_id: ur5-sim", f"cell_id: stop-{port}")
+    assert "perception:\n  gripper:" in text
+    text = text.replace("perception:\n  gripper:", "perception:\n  scorer: heuristic\n  gripper:")
+    text += f"\nbus:\n  listen: [tcp/127.0.0.1:{port}]\n  subscriber_wait_s: 0.0\n"
+    path = tmp / f"cell-{port}.yaml"
+    path.write_text(text)
+    return path
+
+
+def start(tmp: Path, port: int) -> subprocess.Popen[bytes]:
+    folder = tmp / f"p{port}"
+    folder.mkdir()
+    command = [sys.executable, "-m", "cell.cli", "run", str(config_for(tmp, port)), "--objects", "6"]
+    return subprocess.Popen(
+        [*command, "--scenes", "3"], cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+
+
+def wait_for_journal(folder: Path, timeout_s: float = 60.0) -> Path:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        found = list(folder.glob("runs/*/journal.jsonl"))
+        if found:
+            return found[0]
+        time.sleep(0.02)
+    raise AssertionError(f"no session journal in {folder}")
+
+
+def stop_one(tmp: Path, i: int, how: str, delay_s: float) -> Stopped:
+    port = FIRST_PORT + i
+    proc = start(tmp, port)
+    try:
+        journal = wait_for_journal(tmp / f"p{port}")
+        time.sleep(delay_s)
+        reply, reply_s = None, None
+        if how == "estop":
+            session = open_session([f"tcp/127.0.0.1:{port}"])
+            try:
+                t0 = time.monotonic()
+                payload = PAYLOADS[i % len(PAYLOADS)]
+                answers = list(session.get(f"pickcell/stop-{port}/cmd/estop", payload=payload, timeout=5.0))
+                reply_s = time.monotonic() - t0
+                ok = [a.ok for a in answers if a.ok is not None]
+                reply = json.loads(ok[0].payload.to_bytes()) if ok else None
+            finally:
+                session.close()
+        else:
+            proc.send_signal(getattr(signal, how))
+        code = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summary = json.loads((journal.parent / "summary.json").read_text())
+    return Stopped(code, reply, reply_s, read_journal(journal), summary)
+
+
+def instants(how: str) -> list[float]:
+    rng = random.Random(f"stops-{how}")  # the same instants every run
+    return [rng.uniform(0.0, 6.0) for _ in range(RUNS)]
+
+
+@pytest.mark.parametrize(
+    ("how", "code", "ended"),
+    [("estop", 3, "estopped"), ("SIGINT", 130, "interrupted"), ("SIGTERM", 143, "interrupted")],
+)
+def test_every_stop_at_a_random_instant_is_honoured(tmp_path: Path, how: str, code: int, ended: str) -> None:
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = list(
+            pool.map(lambda a: stop_one(tmp_path, *a), [(i, how, d) for i, d in enumerate(instants(how))])
+        )
+    for i, run in enumerate(runs):
+        where = f"{how} #{i} at {instants(how)[i]:.2f} s"
+        states = [r["state"] for r in run.records if r["kind"] == "state"]
+        ends = [r for r in run.records if r["kind"] == "session_end"]
+        if ends and ends[-1]["how"] != ended:  # the session ran to its end first: nothing to stop
+            pytest.fail(f"{where}: the session ended {ends[-1]['how']} before the stop")
+        assert run.code == code, where
+        assert states[-1] == "stopped", where
+        assert run.summary["ended"] == ended and ends, where
+        if how == "estop":
+            assert run.reply is not None and run.reply["accepted"] and run.reply["state"] == "stopped", where
+            assert run.reply_s is not None and run.reply_s < 1.0, where
+            (stop,) = [r for r in run.records if r["kind"] == "command" and r["command"] == "estop"]
+        else:
+            (stop,) = [r for r in run.records if r["kind"] == "interrupted"]
+            assert stop["signal"] == how, where
+        arm = [r for r in run.records if r["kind"] == "arm_truth"]
+        if arm:  # a scene was running: the sim arm's own record of its commands
+            assert arm[-1]["stop_command_t"] == pytest.approx(stop["t"], abs=CONTROL_PERIOD_S), where
+            moving = arm[-1]["last_moving_command_t"]
+            assert moving is None or moving <= stop["t"] + CONTROL_PERIOD_S, where
+
+
+def test_a_wildcard_query_runs_no_command(tmp_path: Path) -> None:
+    port = FIRST_PORT + 90
+    proc = start(tmp_path, port)
+    try:
+        journal = wait_for_journal(tmp_path / f"p{port}")
+        time.sleep(2.0)
+        session = open_session([f"tcp/127.0.0.1:{port}"])
+        try:
+            answers = [a.ok for a in session.get("pickcell/**", timeout=3.0) if a.ok is not None]
+            replies = [json.loads(a.payload.to_bytes()) for a in answers]
+            commands = [r for r in replies if "accepted" in r]
+            assert len(commands) == 5 and not any(r["accepted"] for r in commands)
+            assert all("exact key" in r["reason"] for r in commands)
+            assert [r for r in replies if "metrics" in r]  # status still answers a wildcard
+            time.sleep(1.0)
+            states = [r["state"] for r in read_journal(journal) if r["kind"] == "state"]
+            assert "stopped" not in states and proc.poll() is None  # still running
+            exact = list(session.get(f"pickcell/stop-{port}/cmd/estop", timeout=5.0))
+            assert json.loads(exact[0].ok.payload.to_bytes())["accepted"]
+        finally:
+            session.close()
+        assert proc.wait(timeout=30) == 3
+    finally:
+        if proc.poll() is None:
+            proc.kill()
