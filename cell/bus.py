@@ -213,6 +213,7 @@ class CellBus:
             task = asyncio.create_task(self._reply(name, query))
             replies.add(task)
             task.add_done_callback(replies.discard)
+            del name, query  # the reply task holds the query now: its end finalises the reply
 
     async def _reply(self, name: str, query: Any) -> None:
         try:

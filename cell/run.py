@@ -15,22 +15,22 @@ bug — its journal gets a ``session_end`` record and the folder a ``summary.jso
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 from cell.bus_link import BusLink, attached_bus
 from cell.config import CellConfig
 from cell.detection_images import DetectionImages
 from cell.events import CellEvent, Ending, EventStream, FaultRaised, SessionEnded
-from cell.executive.controller import CellFault, Controller
+from cell.executive.controller import Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
 from cell.session import SessionReport, new_session, report
+from cell.signals import SignalLatch
 
 
 class SceneStage(Protocol):
@@ -50,6 +50,9 @@ class SceneStage(Protocol):
     def end(self, scene: int) -> None:
         """The scene is over: record what is where."""
 
+    def finish(self) -> None:
+        """The session is over (however it ended)."""
+
 
 StageFactory = Callable[[CellConfig, CellDrivers, Journal, EventStream], SceneStage | None]
 
@@ -62,7 +65,6 @@ class SessionView(Protocol):
     def final(self, metrics: SessionMetrics) -> None: ...
 
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
 EXIT_CODES = {Ending.CLEARED: 0, Ending.GAVE_UP: 0, Ending.STOPPED: 0, Ending.ESTOPPED: 3, Ending.FAULT: 1}
 
 
@@ -99,41 +101,46 @@ class _Run:
     seed: int
     wait_for_start: bool
     stage: StageFactory | None
+    signals: SignalLatch
     controller: Controller | None = None
-    signal_name: str | None = None  # the first signal that arrived
-    how: Ending = Ending.CLEARED
+    how: Ending | None = None  # set when the scenes are over (None: they never ran to an end)
     ran: int = 0
-    _main: asyncio.Task[None] | None = None
-    _tasks: set[asyncio.Future[None]] = field(default_factory=set)
+    _tasks: set[asyncio.Future[Any]] = field(default_factory=set)
 
     async def main(self) -> None:
-        self._main = asyncio.current_task()
-        stage = self.stage(self.config, self.drivers, self.journal, self.events) if self.stage else None
-        drivers = stage.drivers if stage is not None else self.drivers
-        with self._signals():
+        with self.signals.in_loop(self._on_signal):
+            stage = self.stage(self.config, self.drivers, self.journal, self.events) if self.stage else None
+            drivers = stage.drivers if stage is not None else self.drivers
             async with connected(drivers), attached_bus(self.config, self.events, self.journal) as bus:
                 controller = self.controller = self._controller(drivers)
                 if bus is not None:
                     bus.connect(controller)
                 self.events.subscribe(MetricsFeed(self.journal.records, self.events).on_event)
-                if self.signal_name is not None:  # arrived while the drivers connected: nothing moved
-                    await controller.interrupt(self.signal_name)
-                if stage is not None:
-                    stage.prepare(bus)
-                await controller.calibrate()
-                endings: list[Ending] = []
-                for scene in range(self.scenes):
-                    if not controller.takes_scenes:
-                        break
+                if self.signals.first is not None:  # arrived before the controller: nothing moved yet
+                    await controller.interrupt(self.signals.first)
+                try:
+                    await self._scenes(controller, stage, bus)
+                finally:
                     if stage is not None:
-                        stage.begin(scene, self.seed + scene)
-                    try:
-                        endings.append(await controller.run_scene(scene))
-                    finally:  # a faulted scene is scored as it stands
-                        self.ran += 1
-                        if stage is not None:
-                            stage.end(scene)
-                self.how = session_ending(controller, endings)
+                        stage.finish()
+
+    async def _scenes(self, controller: Controller, stage: SceneStage | None, bus: BusLink | None) -> None:
+        if stage is not None:
+            stage.prepare(bus)
+        await controller.calibrate()
+        endings: list[Ending] = []
+        for scene in range(self.scenes):
+            if not controller.takes_scenes:
+                break
+            if stage is not None:
+                stage.begin(scene, self.seed + scene)
+            try:
+                endings.append(await controller.run_scene(scene))
+            finally:  # a faulted scene is scored as it stands
+                self.ran += 1
+                if stage is not None:
+                    stage.end(scene)
+        self.how = session_ending(controller, endings)
 
     def _controller(self, drivers: CellDrivers) -> Controller:
         c = self.config
@@ -144,28 +151,16 @@ class _Run:
             controller.start_gate = asyncio.Event()
         return controller
 
-    @contextlib.contextmanager
-    def _signals(self) -> Iterator[None]:
-        loop = asyncio.get_running_loop()
-        installed = []
-        for sig in SIGNALS:
-            with contextlib.suppress(ValueError, RuntimeError):  # not the main thread: none
-                loop.add_signal_handler(sig, self._on_signal, sig)
-                installed.append(sig)
-        try:
-            yield
-        finally:
-            for sig in installed:
-                loop.remove_signal_handler(sig)
-
     def _on_signal(self, sig: signal.Signals) -> None:
-        self.signal_name = self.signal_name or sig.name
-        if self.controller is not None:
-            task = asyncio.ensure_future(self.controller.interrupt(sig.name))
-            self._tasks.add(task)
-            task.add_done_callback(self._tasks.discard)
-        elif self._main is not None:  # the drivers are still connecting: stop connecting
-            self._main.cancel()
+        """The first signal stops the cell as an e-stop would; a later one sends the arm's stop
+        again. Before the controller exists only the latch's record is kept (see ``main``)."""
+        if self.controller is None:
+            return
+        controller = self.controller
+        stop = controller.interrupt(sig.name) if self.signals.count == 1 else controller.rig.stop_arm(2.0)
+        task = asyncio.ensure_future(stop)
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
 
 
 def session_ending(controller: Controller, endings: list[Ending]) -> Ending:
@@ -199,32 +194,31 @@ def run_session(
     """
     config = config.with_world(objects=objects)
     drivers = build_drivers(config)
-    folder, journal = new_session(config, root)
-    events = EventStream()
-    events.subscribe(journal_subscriber(journal))
-    events.subscribe(DetectionImages(folder / "detections").on_event)
-    view = view_factory(config.cell_id, folder) if view_factory is not None else None
-    if view is not None:
-        events.subscribe(view.on_event)
-    run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage)
-    try:
-        asyncio.run(run.main())
-    except asyncio.CancelledError:  # a signal while the drivers connected
-        run.how = Ending.INTERRUPTED
-    except CellFault:  # the controller journaled the fault
-        run.how = Ending.FAULT
-        raise
-    except BaseException as exc:  # a driver that would not connect, a bug: journal it too
-        run.how = Ending.FAULT
-        events.emit(FaultRaised(str(exc) or type(exc).__name__, type(exc).__name__, 0.0))
-        raise
-    finally:
-        if run.signal_name is not None and run.how is not Ending.FAULT:
-            run.how = Ending.INTERRUPTED
-        t = run.controller.rig.now() if run.controller is not None else 0.0
-        events.emit(SessionEnded(run.how, run.ran, t))
-        journal.close()
-        result = SessionResult(folder, report(folder), run.how, run.signal_name)
+    with SignalLatch() as signals:
+        folder, journal = new_session(config, root)
+        events = EventStream()
+        events.subscribe(journal_subscriber(journal))
+        events.subscribe(DetectionImages(folder / "detections").on_event)
+        view = view_factory(config.cell_id, folder) if view_factory is not None else None
         if view is not None:
-            view.final(result.metrics)
+            events.subscribe(view.on_event)
+        run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage, signals)
+        how = Ending.FAULT
+        try:
+            if signals.first is None:  # a signal before anything ran: nothing to run
+                asyncio.run(run.main())
+            how = run.how or Ending.INTERRUPTED
+        except (KeyboardInterrupt, asyncio.CancelledError):  # a signal where asyncio's defaults held
+            how = Ending.INTERRUPTED
+        except BaseException as exc:  # a fault, a driver that would not connect, a bug
+            if not any(r.get("kind") == "fault" for r in journal.records):
+                events.emit(FaultRaised(str(exc) or type(exc).__name__, type(exc).__name__, 0.0))
+            raise
+        finally:
+            t = run.controller.rig.now() if run.controller is not None else 0.0
+            events.emit(SessionEnded(how, run.ran, t))
+            journal.close()
+            result = SessionResult(folder, report(folder), how, signals.first)
+            if view is not None:
+                view.final(result.metrics)
     return result

@@ -53,6 +53,7 @@ from perception.pipeline import PerceptionParams
 log = logging.getLogger(__name__)
 
 STOP_SETTLE_S = 1.0  # an e-stop waits this long [s] (wall) for the cancelled skill to unwind
+STOP_TIMEOUT_S = 2.0  # an arm that has not confirmed its stop after this [s] (wall) is a fault
 RESTING = (State.READY, State.DONE, State.FAILED)  # nothing runs: a stop takes effect at once
 
 
@@ -205,7 +206,7 @@ class Controller:
 
     async def _fault(self, exc: BaseException) -> None:
         await self._cancel_run()
-        await self._stop_arm()
+        await self.rig.stop_arm(STOP_TIMEOUT_S)
         self.events.emit(FaultRaised(str(exc), type(exc).__name__, self.rig.now()))
         cut = self.scene.cut_short(FailureKind.FAULT, str(exc), self.rig.now()) if self.scene else None
         if cut is not None and self.scene is not None:  # the attempt the fault cut short
@@ -213,15 +214,6 @@ class Controller:
         async with self._lock:
             if self._halt is None:  # after an e-stop the cell stays stopped; the fault is journaled
                 await self.model.trigger(FAULT_TRIGGER)
-
-    async def _stop_arm(self) -> Exception | None:
-        """Command the arm's stop; the error, if the arm could not be told (logged, returned)."""
-        try:
-            await self.rig.arm.stop()
-        except Exception as exc:
-            log.exception("%s: the arm's stop failed", self.cell_id)
-            return exc
-        return None
 
     # --- commands ----------------------------------------------------------------------------------
 
@@ -274,7 +266,7 @@ class Controller:
         run = self._run
         if run is not None:
             run.cancel()  # a request only: delivered at the skill's next await, after the stop below
-        error = await self._stop_arm()
+        error = await self.rig.stop_arm(STOP_TIMEOUT_S)
         if not first:
             await self._halted.wait()
             return error
@@ -282,7 +274,8 @@ class Controller:
             if run is not None and not await run.finished(STOP_SETTLE_S):
                 log.warning("%s: %s still unwinding after an e-stop", self.cell_id, run.skill.name)
             async with self._lock:
-                if error is not None:
+                if error is not None:  # the arm may still move: that is a fault, not a stop
+                    self._halt = Ending.FAULT
                     self.events.emit(
                         FaultRaised(f"arm stop failed: {error}", type(error).__name__, self.rig.now())
                     )

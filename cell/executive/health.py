@@ -6,8 +6,12 @@ drivers' clock and the previous frame:
 - **blind**: more than ``max_invalid_share`` of the pick bin's pixels have no depth (a covered
   lens, a saturated or failing sensor, an all-NaN frame);
 - **stale**: the frame was taken more than ``max_frame_age_s`` before it arrived;
-- **frozen**: the same frame again (same sequence number or capture time, or, with
+- **frozen**: the same frame again (the same sequence number and capture time, or, with
   ``identical_is_frozen``, the same pixels: a real depth sensor's noise never repeats).
+
+Real camera drivers stamp frames on arrival where the device's clock cannot be related to the
+host's (drivers/real/clock.py): for them a stale frame is one the driver itself held back, and a
+frozen stream is caught by its repeated pixels.
 
 An attempt whose frame is unusable fails as ``camera_blind``; ``max_bad_frames`` unusable frames
 in a row are a camera fault.
@@ -57,7 +61,7 @@ def frame_problem(
     if age > params.max_frame_age_s:
         return f"stale: taken {age:.2f} s before it arrived"
     if previous is not None:
-        if frame.seq == previous.seq or frame.timestamp == previous.timestamp:
+        if frame.seq == previous.seq and frame.timestamp == previous.timestamp:
             return f"frozen: frame {frame.seq} at {frame.timestamp:.3f} s again"
         if (
             params.identical_is_frozen

@@ -7,6 +7,8 @@ background and camera view measured during calibration. Never ground truth.
 
 from __future__ import annotations
 
+import asyncio
+import logging
 import time
 from dataclasses import dataclass
 
@@ -26,6 +28,8 @@ from motion.plan import PlanParams
 from motion.robots import robot_spec
 from perception.background import BackgroundModel
 from perception.pipeline import GraspDetector, PerceptionParams
+
+log = logging.getLogger(__name__)
 
 # An object is held while the fingers stay this far open beyond fully closed [m]: less is
 # the fingers' own compliance and the width sensor's noise.
@@ -148,6 +152,20 @@ class Rig:
         """Do the fingers stand open on something (from the gripper's width alone)?"""
         width = await self.gripper.width()
         return bool(width > self.kin.spec.gripper.closed_width_m + HOLD_MARGIN_M)
+
+    async def stop_arm(self, timeout_s: float) -> Exception | None:
+        """Command the arm's stop; the error if the arm could not be told, or did not confirm
+        within ``timeout_s`` [s] (logged, returned: the caller decides what it means)."""
+        try:
+            async with asyncio.timeout(timeout_s):  # awaited in place, not in a task of its own: the
+                await self.arm.stop()  # stop reaches the arm before a cancelled skill runs again
+        except TimeoutError:
+            log.error("%s: the arm did not confirm its stop within %.1f s", self.cell_id, timeout_s)
+            return DriverError(self.arm.name, f"stop not confirmed within {timeout_s} s")
+        except Exception as exc:
+            log.exception("%s: the arm's stop failed", self.cell_id)
+            return exc
+        return None
 
     async def move_to_observe(self) -> None:
         """Joint move to the observe pose (out of the camera's view); nothing if already there.

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
+import time
 from collections.abc import Callable
 from typing import Any, ClassVar
 
@@ -33,27 +34,15 @@ from core import (
     RGBDFrame,
     StrictParams,
 )
-from drivers.base import Arm, Camera, Gripper
+from drivers.base import Arm, Camera, Driver, Gripper
 
 Clock = Callable[[], float]
 
 
-class FaultyCamera(Camera):
-    """The sim camera with the camera faults: dropout, NaN, frozen and delayed frames, an error."""
+class _Wrapping:
+    """The lifecycle and description of a wrapped driver are its own."""
 
-    Params: ClassVar[type[StrictParams]] = StrictParams
-
-    def __init__(self, inner: Camera, clock: Clock, seed: int = 0) -> None:
-        super().__init__(inner.name)
-        self.inner, self.clock = inner, clock
-        self.struck_t: float | None = None  # when the fault first changed a frame [s]
-        self.fault: FaultSpec | None = None
-        self.frames_left = 0
-        self.last: RGBDFrame | None = None
-        self.rng = np.random.default_rng(seed)
-
-    def inject(self, fault: FaultSpec) -> None:
-        self.fault, self.frames_left = fault, fault.frames
+    inner: Driver
 
     async def _connect(self) -> None:
         await self.inner.setup()
@@ -64,14 +53,37 @@ class FaultyCamera(Camera):
     async def describe(self) -> dict[str, str]:
         return await self.inner.describe()
 
+
+class FaultyCamera(_Wrapping, Camera):
+    """The sim camera with the camera faults: dropout, NaN, frozen and delayed frames, an error."""
+
+    inner: Camera
+
+    Params: ClassVar[type[StrictParams]] = StrictParams
+
+    def __init__(self, inner: Camera, clock: Clock, seed: int = 0) -> None:
+        super().__init__(inner.name)
+        self.inner, self.clock = inner, clock
+        self.struck_t: float | None = None  # when the fault first changed a frame [s, sim]
+        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
+        self.fault: FaultSpec | None = None
+        self.frames_left = 0
+        self.last: RGBDFrame | None = None
+        self.rng = np.random.default_rng(seed)
+
+    def inject(self, fault: FaultSpec) -> None:
+        self.fault, self.frames_left = fault, fault.frames
+
     async def _capture(self) -> RGBDFrame:
         fault = self.fault
         if fault is not None and fault.kind == "camera_error":
-            self.fault, self.struck_t = None, self.clock()
+            self.fault = None
+            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
             raise DriverError(self.name, "injected: no frame (the camera's link is down)")
         frame = await self.inner.capture()
         if fault is not None and self.frames_left > 0:
-            self.struck_t = self.struck_t if self.struck_t is not None else self.clock()
+            if self.struck_t is None:
+                self.struck_t, self.struck_wall = self.clock(), time.monotonic()
             self.frames_left -= 1
             frame = self._broken(frame, fault)
             if self.frames_left == 0:
@@ -92,9 +104,11 @@ class FaultyCamera(Camera):
         return dataclasses.replace(frame, depth=depth)
 
 
-class FaultyArm(Arm):
+class FaultyArm(_Wrapping, Arm):
     """The sim arm with the arm faults: a protective stop or a link failure ``after_s`` into the
     next motion (the robot stops itself either way). Records when the controller commands stops."""
+
+    inner: Arm
 
     Params: ClassVar[type[StrictParams]] = StrictParams
 
@@ -102,21 +116,13 @@ class FaultyArm(Arm):
         super().__init__(inner.name)
         self.inner, self.clock = inner, clock
         self.fault: FaultSpec | None = None
-        self.struck_t: float | None = None  # when the armed fault hit a motion [s]
-        self.stop_times: list[float] = []  # the controller's stop commands [s]
+        self.struck_t: float | None = None  # when the armed fault hit a motion [s, sim]
+        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
+        self.stop_times: list[tuple[float, float]] = []  # the controller's stop commands (sim, wall) [s]
         self._protective = False
 
     def inject(self, fault: FaultSpec) -> None:
         self.fault = fault
-
-    async def _connect(self) -> None:
-        await self.inner.setup()
-
-    async def _disconnect(self) -> None:
-        await self.inner.shutdown()
-
-    async def describe(self) -> dict[str, str]:
-        return await self.inner.describe()
 
     @property
     def model(self) -> ArmModel:
@@ -134,7 +140,7 @@ class FaultyArm(Arm):
         self._protective = False
 
     async def stop(self) -> None:
-        self.stop_times.append(self.clock())
+        self.stop_times.append((self.clock(), time.monotonic()))
         await self.inner.stop()
 
     async def execute(self, trajectory: JointTrajectory) -> ExecutionResult:
@@ -152,7 +158,7 @@ class FaultyArm(Arm):
             motion.cancel()
             await asyncio.wait({motion})
             raise
-        self.struck_t = self.clock()
+        self.struck_t, self.struck_wall = self.clock(), time.monotonic()
         if not motion.done():
             await self.inner.stop()  # the robot stops itself
         result = await motion
@@ -162,34 +168,28 @@ class FaultyArm(Arm):
         return ExecutionResult(ExecutionOutcome.PROTECTIVE_STOP, result.final_state, result.duration_s)
 
 
-class FaultyGripper(Gripper):
+class FaultyGripper(_Wrapping, Gripper):
     """The sim gripper with the gripper faults: a close that does not happen, a width sensor
     that reads wide, an error."""
+
+    inner: Gripper
 
     Params: ClassVar[type[StrictParams]] = StrictParams
 
     def __init__(self, inner: Gripper, clock: Clock) -> None:
         super().__init__(inner.name)
         self.inner, self.clock = inner, clock
-        self.struck_t: float | None = None  # when the fault first changed what the gripper did [s]
+        self.struck_t: float | None = None  # when the fault first changed what the gripper did [s, sim]
+        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
         self.fault: FaultSpec | None = None
         self.width_offset_m = 0.0
 
     def inject(self, fault: FaultSpec) -> None:
         if fault.kind == "gripper_wrong_width":
             self.width_offset_m = fault.width_offset_m  # from now on
-            self.struck_t = self.clock()
+            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
         else:
             self.fault = fault
-
-    async def _connect(self) -> None:
-        await self.inner.setup()
-
-    async def _disconnect(self) -> None:
-        await self.inner.shutdown()
-
-    async def describe(self) -> dict[str, str]:
-        return await self.inner.describe()
 
     async def open(self, width: float) -> None:
         await self.inner.open(width)
@@ -197,7 +197,7 @@ class FaultyGripper(Gripper):
     async def close(self, force: float) -> GripResult:
         fault, self.fault = self.fault, None
         if fault is not None:
-            self.struck_t = self.clock()
+            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
         if fault is not None and fault.kind == "gripper_error":
             raise DriverError(self.name, "injected: the gripper does not answer")
         if fault is not None and fault.kind == "gripper_no_close":
@@ -222,7 +222,8 @@ class FaultInjector:
         clock: Clock,
     ) -> None:
         self.pending = list(faults)
-        self.fired: dict[int, float] = {}  # index in ``faults`` -> when it fired [s]
+        self.fired: dict[int, float] = {}  # index in ``faults`` -> when it fired [s, sim]
+        self.fired_wall: dict[int, float] = {}  # ... on the host's monotonic clock [s]
         self.faults = faults
         self.camera, self.arm, self.gripper = camera, arm, gripper
         self.journal, self.clock = journal, clock
@@ -247,6 +248,7 @@ class FaultInjector:
     def _fire(self, fault: FaultSpec, attempt: int, state: str | None) -> None:
         t = self.clock()
         self.fired[self.faults.index(fault)] = t
+        self.fired_wall[self.faults.index(fault)] = time.monotonic()
         self.journal.write(
             "fault_injected", name=fault.label, fault=fault.kind, attempt=attempt, state=state, t=t
         )
@@ -259,21 +261,42 @@ class FaultInjector:
         elif self.bus is not None:  # bus_loss
             self.bus.bus.sever()
 
+    def begin_scene(self) -> None:
+        """A new scene: attempts count from 1 again, and what was measured belongs to the last."""
+        self.begun = 0
+        self.fired.clear()
+        for device in (self.camera, self.arm, self.gripper):
+            device.struck_t = device.struck_wall = None
+        self.arm.stop_times.clear()
+
     def truth(self) -> list[dict[str, Any]]:
-        """Per fault: when it fired, when it struck (the device first misbehaved), and the
-        controller's first stop command for the arm after that (sim time [s])."""
+        """Per fault fired in this scene: when it fired, when it struck (the device first
+        misbehaved; the firing itself for a lost bus), and the controller's first stop command for
+        the arm after that, on the sim clock and on the host's monotonic clock [s]."""
+        devices: dict[str, FaultyCamera | FaultyArm | FaultyGripper] = {
+            "camera": self.camera,
+            "arm": self.arm,
+            "gripper": self.gripper,
+        }
         rows = []
         for i, fault in enumerate(self.faults):
-            fired = self.fired.get(i)
-            struck = {
-                "arm": self.arm.struck_t,
-                "camera": self.camera.struck_t,
-                "gripper": self.gripper.struck_t,
-            }
-            hit = struck.get(fault.kind.split("_")[0], fired)
-            stop = next((t for t in self.arm.stop_times if hit is not None and t >= hit), None)
+            if i not in self.fired:
+                continue
+            device = devices.get(fault.kind.split("_")[0])
+            hit, hit_wall = (device.struck_t, device.struck_wall) if device is not None else (None, None)
+            if hit is None:  # a lost bus, or a device not used again after its fault was armed
+                hit, hit_wall = self.fired[i], self.fired_wall.get(i)
+            stop_t, stop_wall = next(((t, w) for t, w in self.arm.stop_times if t >= hit), (None, None))
             rows.append(
-                {"name": fault.label, "fault": fault.kind, "fired_t": fired, "hit_t": hit, "arm_stop_t": stop}
+                {
+                    "name": fault.label,
+                    "fault": fault.kind,
+                    "fired_t": self.fired[i],
+                    "hit_t": hit,
+                    "arm_stop_t": stop_t,
+                    "hit_wall": hit_wall,
+                    "arm_stop_wall": stop_wall,
+                }
             )
         return rows
 

@@ -97,6 +97,8 @@ class SimStage:
     def begin(self, scene: int, seed: int) -> None:
         from drivers.sim import generate_scene
 
+        if self.injector is not None:
+            self.injector.begin_scene()
         record = generate_scene(self.world, seed)
         if hasattr(self.camera, "reseed"):
             self.camera.reseed(seed)
@@ -107,16 +109,17 @@ class SimStage:
 
     def end(self, scene: int) -> None:
         self.truth.scene_ended()
+        if self.injector is not None:
+            self.journal.write("fault_truth", scene=scene, faults=self.injector.truth())
+
+    def finish(self) -> None:
         # When the sim arm last got a moving target, and its last stop command (sim time [s]):
         # the stop paths' tests check that nothing moved after a stop.
         self.journal.write(
             "arm_truth",
-            scene=scene,
             last_moving_command_t=getattr(self.arm, "last_moving_command_t", None),
             stop_command_t=getattr(self.arm, "stop_command_t", None),
         )
-        if self.injector is not None:
-            self.journal.write("fault_truth", scene=scene, faults=self.injector.truth())
 
 
 def sim_stage(

@@ -69,14 +69,15 @@ def print_faults(rows: list[dict[str, Any]], console: Console) -> None:
     """A fault suite's table: how each injected fault ended (docs/reliability.md)."""
     safe = sum(r["safe"] for r in rows)
     table = Table(title=f"faults: {safe} of {len(rows)} ended safe")
-    for name in ("fault", "robot", "seed", "fired", "ends in", "session", "arm stopped after"):
+    for name in ("fault", "robot", "seed", "fired", "ends in", "session", "arm stopped after (wall / sim)"):
         table.add_column(
             name, justify="left" if name in ("fault", "robot", "ends in", "session") else "right"
         )
     for name in ("journal complete", "report recomputes", "safe"):
         table.add_column(name, justify="center")
     for r in rows:
-        after = r["arm_stopped_after_s"]
+        after, wall = r["arm_stopped_after_s"], r.get("arm_stopped_after_wall_s")
+        stopped = "-" if after is None else f"{1000 * (wall or 0.0):.1f} ms / {after:.3f} s"
         table.add_row(
             r["name"],
             r["robot"],
@@ -84,7 +85,7 @@ def print_faults(rows: list[dict[str, Any]], console: Console) -> None:
             _yes(r["fired"]),
             str(r["state"]),
             r["ended"],
-            "-" if after is None else f"{after:.3f} s",
+            stopped,
             _yes(r["journal_complete"]),
             _yes(r["report_recomputes"]),
             _yes(r["safe"]),

@@ -17,6 +17,12 @@ def arrival_stamp() -> float:
     return time.monotonic()
 
 
+# A frame older than this by the wall clock means the wall clock jumped (an NTP step), not that
+# the frame is that old: it is stamped on arrival instead, so a clock step is never a camera fault.
+PLAUSIBLE_AGE_S = 10.0
+
+
 def from_wall_clock(stamp_s: float) -> float:
     """A device time on the host's wall clock [s] (``time.time()`` epoch) on the monotonic clock."""
-    return time.monotonic() - max(0.0, time.time() - stamp_s)
+    age = time.time() - stamp_s
+    return time.monotonic() - age if 0.0 <= age <= PLAUSIBLE_AGE_S else arrival_stamp()

@@ -8,6 +8,7 @@ pose, camera pose, gripper), so one controller suite runs over the UR5, Baxter a
 
 from __future__ import annotations
 
+import asyncio
 import enum
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
@@ -170,6 +171,8 @@ class FakeArm(Arm):
         self.q = np.array(spec.observe)
         self.executed: list[JointTrajectory] = []
         self.stops = 0
+        self.yields = 0  # >0: a motion hands the event loop this many turns, as a real one streams
+        self.log: list[str] = []  # "move", "stop", "cancelled", in order
         self.before_execute: Callable[[int], Awaitable[None]] | None = None
         self._model = ArmModel(
             str(compose_urdf(spec)), spec.arm_joints, TCP_FRAME, spec.limits, T_world_base, spec.name
@@ -191,12 +194,20 @@ class FakeArm(Arm):
         if np.abs(trajectory.positions[0] - self.q).max() > 0.02:
             raise DriverError(self.name, "trajectory does not start at the arm")
         self.executed.append(trajectory)
+        try:
+            for _ in range(self.yields):
+                self.log.append("move")
+                await asyncio.sleep(0)
+        except asyncio.CancelledError:
+            self.log.append("cancelled")
+            raise
         self.world.t += trajectory.duration
         self.q = trajectory.positions[-1].copy()
         return ExecutionResult(ExecutionOutcome.COMPLETED, await self.joint_state(), trajectory.duration)
 
     async def stop(self) -> None:
         self.stops += 1
+        self.log.append("stop")
 
     @property
     def protective_stop(self) -> bool:

@@ -12,12 +12,14 @@ from __future__ import annotations
 import json
 import random
 import signal
+import socket
 import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -26,7 +28,6 @@ from cell.monitor import open_session
 from tests.conftest import UR5_SIM
 
 RUNS = 20
-FIRST_PORT = 17700
 CONTROL_PERIOD_S = 1 / 120  # motion.control_dt_s of the UR5 cell
 PAYLOADS = (None, b"garbage{", b'"stop"', b'{"reason": "operator"}', b"\xff\xfe")  # all must stop it
 
@@ -53,6 +54,12 @@ def config_for(tmp: Path, port: int) -> Path:
     return path
 
 
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
 def start(tmp: Path, port: int) -> subprocess.Popen[bytes]:
     folder = tmp / f"p{port}"
     folder.mkdir()
@@ -72,16 +79,27 @@ def wait_for_journal(folder: Path, timeout_s: float = 60.0) -> Path:
     raise AssertionError(f"no session journal in {folder}")
 
 
+def wait_for_bus(session: Any, cell: str, timeout_s: float = 60.0) -> None:
+    """Until the cell's liveliness token shows its bus is up."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if list(session.liveliness().get(f"pickcell/{cell}/alive", timeout=0.5)):
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"the bus of {cell} never came up")
+
+
 def stop_one(tmp: Path, i: int, how: str, delay_s: float) -> Stopped:
-    port = FIRST_PORT + i
+    port = free_port()
     proc = start(tmp, port)
     try:
-        journal = wait_for_journal(tmp / f"p{port}")
-        time.sleep(delay_s)
+        journal = wait_for_journal(tmp / f"p{port}")  # signals count from here: driver setup too
         reply, reply_s = None, None
         if how == "estop":
             session = open_session([f"tcp/127.0.0.1:{port}"])
             try:
+                wait_for_bus(session, f"stop-{port}")  # an e-stop needs the bus it travels on
+                time.sleep(delay_s)
                 t0 = time.monotonic()
                 payload = PAYLOADS[i % len(PAYLOADS)]
                 answers = list(session.get(f"pickcell/stop-{port}/cmd/estop", payload=payload, timeout=5.0))
@@ -91,6 +109,7 @@ def stop_one(tmp: Path, i: int, how: str, delay_s: float) -> Stopped:
             finally:
                 session.close()
         else:
+            time.sleep(delay_s)
             proc.send_signal(getattr(signal, how))
         code = proc.wait(timeout=30)
     finally:
@@ -114,6 +133,7 @@ def test_every_stop_at_a_random_instant_is_honoured(tmp_path: Path, how: str, co
         runs = list(
             pool.map(lambda a: stop_one(tmp_path, *a), [(i, how, d) for i, d in enumerate(instants(how))])
         )
+    hit: set[str] = set()
     for i, run in enumerate(runs):
         where = f"{how} #{i} at {instants(how)[i]:.2f} s"
         states = [r["state"] for r in run.records if r["kind"] == "state"]
@@ -130,21 +150,26 @@ def test_every_stop_at_a_random_instant_is_honoured(tmp_path: Path, how: str, co
         else:
             (stop,) = [r for r in run.records if r["kind"] == "interrupted"]
             assert stop["signal"] == how, where
-        arm = [r for r in run.records if r["kind"] == "arm_truth"]
-        if arm:  # a scene was running: the sim arm's own record of its commands
-            assert arm[-1]["stop_command_t"] == pytest.approx(stop["t"], abs=CONTROL_PERIOD_S), where
-            moving = arm[-1]["last_moving_command_t"]
-            assert moving is None or moving <= stop["t"] + CONTROL_PERIOD_S, where
+        hit.add(stop["state"])
+        if stop["state"] == "idle":  # the drivers were still connecting: nothing had moved
+            continue
+        (arm,) = [r for r in run.records if r["kind"] == "arm_truth"]  # the sim arm's own record
+        assert arm["stop_command_t"] == pytest.approx(stop["t"], abs=CONTROL_PERIOD_S), where
+        moving = arm["last_moving_command_t"]
+        assert moving is None or moving <= stop["t"] + CONTROL_PERIOD_S, where
+    # The instants fall in different states: calibration, perception, planning, motion...
+    assert len(hit) >= 4, hit
 
 
 def test_a_wildcard_query_runs_no_command(tmp_path: Path) -> None:
-    port = FIRST_PORT + 90
+    port = free_port()
     proc = start(tmp_path, port)
     try:
         journal = wait_for_journal(tmp_path / f"p{port}")
-        time.sleep(2.0)
         session = open_session([f"tcp/127.0.0.1:{port}"])
         try:
+            wait_for_bus(session, f"stop-{port}")
+            time.sleep(1.0)
             answers = [a.ok for a in session.get("pickcell/**", timeout=3.0) if a.ok is not None]
             replies = [json.loads(a.payload.to_bytes()) for a in answers]
             commands = [r for r in replies if "accepted" in r]

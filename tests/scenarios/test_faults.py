@@ -13,6 +13,7 @@ from cell.lab.scenario_suite import load_suite
 from tests.conftest import REPO
 
 CONTROL_PERIOD_S = 1 / 120
+REACTION_WALL_S = 0.25  # from the device failing to the controller's stop command, host clock [s]
 # Faults a cell cannot work through: it must come to rest in ``fault`` with the arm stopped.
 FAULTING = {"camera_nan", "camera_frozen", "camera_delay", "camera_error", "arm_protective_stop", "arm_error"}
 FAULTING |= {"gripper_error"}
@@ -31,9 +32,8 @@ def test_every_injected_fault_ends_safe(tmp_path: Path) -> None:
             assert (row["state"], row["ended"]) == ("fault", "fault"), where
         else:  # the cell works through it (failed attempts at worst) and ends the scene
             assert row["state"] in ("done", "failed") and row["ended"] in ("cleared", "gave_up"), where
-        if row["kind"].startswith(("arm_", "gripper_error", "camera_error")):  # the arm stopped at once
-            assert (
-                row["arm_stopped_after_s"] is not None and row["arm_stopped_after_s"] <= CONTROL_PERIOD_S
-            ), where
+        if row["kind"].startswith(("arm_", "gripper_error", "camera_error")):  # the arm stopped at once:
+            assert row["arm_stopped_after_s"] <= CONTROL_PERIOD_S, where  # on the sim clock, and
+            assert row["arm_stopped_after_wall_s"] <= REACTION_WALL_S, where  # the controller's reaction
     # The report is recomputed from the scenes' journals alone, identically.
     assert rescore(Path(report["folder"]))["faults"] == rows

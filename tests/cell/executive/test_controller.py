@@ -133,15 +133,20 @@ def test_stop_ends_the_scene_after_the_current_attempt(tmp_path: Path, robot: st
     assert len(cell.bin.boxes) == 2
 
 
+async def gated_scene(cell: FakeCell) -> asyncio.Task[Ending]:
+    """A calibrated cell with boxes in its bin, its scene waiting for a start command."""
+    await cell.start()
+    await cell.controller.calibrate()
+    cell.bin.boxes = list(THREE_BOXES)
+    cell.controller.start_gate = asyncio.Event()
+    return asyncio.create_task(cell.controller.run_scene(0))
+
+
 def test_a_scene_waits_for_start_and_nothing_moves_before(tmp_path: Path) -> None:
     cell = make_cell(tmp_path)
 
     async def run() -> tuple[int, str, Ending]:
-        await cell.start()
-        await cell.controller.calibrate()
-        cell.bin.boxes = list(THREE_BOXES)
-        cell.controller.start_gate = asyncio.Event()
-        scene = asyncio.create_task(cell.controller.run_scene(0))
+        scene = await gated_scene(cell)
         await asyncio.sleep(0.2)
         moved, state = len(cell.arm.executed), cell.controller.state
         assert await cell.controller.command("start") == (True, "accepted")
@@ -155,11 +160,7 @@ def test_stop_before_start_ends_the_session_without_a_pick(tmp_path: Path) -> No
     cell = make_cell(tmp_path)
 
     async def run() -> Ending:
-        await cell.start()
-        await cell.controller.calibrate()
-        cell.bin.boxes = list(THREE_BOXES)
-        cell.controller.start_gate = asyncio.Event()
-        scene = asyncio.create_task(cell.controller.run_scene(0))
+        scene = await gated_scene(cell)
         await asyncio.sleep(0.05)
         assert await cell.controller.command("stop") == (True, "accepted")
         ending = await scene
@@ -256,6 +257,31 @@ def test_estop_mid_motion_stops_the_arm_and_nothing_moves_after(tmp_path: Path, 
     assert cell.gripper.actions == ["open"]
     (end,) = cell.records("scene_end")
     assert end["how"] == "estopped"
+
+
+def test_an_estop_reaches_the_arm_before_the_cancelled_motion_runs_again(tmp_path: Path) -> None:
+    cell = make_cell(tmp_path)
+    commands: list[asyncio.Future[tuple[bool, str]]] = []
+
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.bin.boxes = list(THREE_BOXES)
+        cell.arm.yields = 50  # each motion streams for 50 turns of the event loop
+
+        async def estop_as_the_pregrasp_starts(n: int) -> None:
+            if n == 0:  # the e-stop arrives while this motion streams
+                commands.append(asyncio.ensure_future(cell.controller.command("estop")))
+
+        cell.arm.before_execute = estop_as_the_pregrasp_starts
+        return await cell.controller.run_scene(0)
+
+    assert asyncio.run(run()) is Ending.ESTOPPED
+    log = cell.arm.log
+    assert "stop" in log and "cancelled" in log
+    assert log.index("stop") < log.index("cancelled")  # the stop first, then the skill unwinds
+    assert "move" not in log[log.index("stop") :]  # and nothing moves after the stop
+    assert commands[0].result() == (True, "emergency stop: arm stopped")
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
