@@ -97,7 +97,7 @@ def export_diagram(path: str) -> str:
     lines += clusters(states_tree())
     groups = {s for s in State if any(o.value.startswith(s.value + "_") for o in State)}
     for row in ROWS:
-        style = ', style=dashed, color="#b03030"' if row.trigger in ("estop", "fault") else ""
+        style = ', style=dashed, color="#b03030"' if row.trigger in ("estop", "interrupt", "fault") else ""
         if row.sources is None:
             lines.append('  "any" [shape=plaintext];')
             sources = ["any"]
