@@ -50,7 +50,7 @@ class PlanCollision(MotionError):
         self.segment = segment
         self.pair = pair
         self.t = t
-        super().__init__(f"segment {segment!r} at t = {t:.2f} s: {pair[0]} collides with {pair[1]}")
+        super().__init__(f"segment '{segment}' at t = {t:.2f} s: {pair[0]} collides with {pair[1]}")
 
 
 class LimitViolation(MotionError):
@@ -67,4 +67,4 @@ class LimitViolation(MotionError):
             value,
             limit,
         )
-        super().__init__(f"segment {segment!r}: {joint} {quantity} {value:.4g} exceeds {limit:.4g}")
+        super().__init__(f"segment '{segment}': {joint} {quantity} {value:.4g} exceeds {limit:.4g}")

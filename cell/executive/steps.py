@@ -56,7 +56,7 @@ async def run_step(
     elif step.gripper == "open":
         await gripper.open(step.width_m)
     else:
-        raise DriverError(arm.name, f"plan step {step.name!r} has nothing to do")
+        raise DriverError(arm.name, f"plan step '{step.name}' has nothing to do")
     return StepRun(step.name, clock() - t0, grip, outcome)
 
 
