@@ -43,10 +43,13 @@ class BusLink:
         self._metrics_task: asyncio.Task[None] | None = None
         self._unsubscribe: Callable[[], None] | None = None
         self._last_image = -1e9
+        self._latest: dict[str, Any] | None = None  # the last MetricsUpdated: no recomputing each second
 
     def metrics(self) -> dict[str, Any]:
-        """The session's metrics so far, from the journal's records."""
-        return compute_metrics(self.journal.records).as_json()
+        """The session's metrics so far (as of the last attempt or scene)."""
+        if self._latest is None:
+            self._latest = compute_metrics(self.journal.records).as_json()
+        return self._latest
 
     def connect(self, controller: Controller) -> None:
         self.bus.on_command = controller.command
@@ -74,7 +77,8 @@ class BusLink:
             case FaultRaised():
                 self.bus.publish("event", message("fault", cell=cell, error=event.error, type=event.type))
             case MetricsUpdated():
-                self.bus.publish("metrics", message("metrics", cell=cell, final=event.final, **event.metrics))
+                self._latest = event.metrics
+                self.bus.publish("metrics", message("metrics", cell=cell, **event.metrics))
             case Detected():
                 self._publish_detection(event)
 
@@ -106,8 +110,9 @@ class BusLink:
                 await self._metrics_task
         if self._unsubscribe is not None:
             self._unsubscribe()
-        # The final metrics, after the last attempt.
-        self.bus.publish("metrics", message("metrics", cell=self.bus.cell_id, final=True, **self.metrics()))
+        # The final metrics, from every record (the lab's truth after the last scene included).
+        final = compute_metrics(self.journal.records).as_json()
+        self.bus.publish("metrics", message("metrics", cell=self.bus.cell_id, final=True, **final))
 
 
 @contextlib.asynccontextmanager

@@ -20,17 +20,7 @@ from perception.types import Detection, GraspPose, Region
 
 def pick_bin_roi(layout: CellLayout, frame: RGBDFrame) -> npt.NDArray[np.bool_]:
     """Image area inside the pick bin (floor to rim): objects elsewhere (placed ones) are not ours."""
-    b = layout.pick_bin
-    hx, hy = b.inner_size[0] / 2, b.inner_size[1] / 2
-    corners = np.array(
-        [
-            [b.center[0] + sx * hx, b.center[1] + sy * hy, z]
-            for sx in (-1, 1)
-            for sy in (-1, 1)
-            for z in (b.floor_thickness, b.floor_thickness + b.wall_height)
-        ]
-    )
-    return box_footprint_mask(corners, frame.T_world_camera, frame.intrinsics)
+    return box_footprint_mask(layout.pick_bin.inner_corners(), frame.T_world_camera, frame.intrinsics)
 
 
 @dataclass(frozen=True)
@@ -42,8 +32,10 @@ class CameraView:
     bin_box: tuple[float, float, float, float]  # (u0, v0, u1, v1) of the pick bin in the image [px]
 
     @classmethod
-    def of(cls, layout: CellLayout, frame: RGBDFrame) -> CameraView:
-        vs, us = np.nonzero(pick_bin_roi(layout, frame))
+    def of(cls, layout: CellLayout, frame: RGBDFrame, roi: npt.NDArray[np.bool_] | None = None) -> CameraView:
+        """The view of the camera that took ``frame``; ``roi`` (H, W) is the pick bin's image area
+        where it is known already (:func:`pick_bin_roi`)."""
+        vs, us = np.nonzero(pick_bin_roi(layout, frame) if roi is None else roi)
         return cls(frame.T_world_camera, frame.intrinsics, (us.min(), vs.min(), us.max(), vs.max()))
 
 

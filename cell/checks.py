@@ -14,12 +14,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from core import BinParams, CameraIntrinsics, CellLayout, ConfigError, FloatArray
+from core import BinParams, CellLayout, ConfigError, FloatArray
 from drivers.base import DeclaresIntrinsics, DeclaresPose
 from motion.errors import Unreachable
 from motion.ik import solve_top_down
 from motion.kinematics import ArmKinematics
 from motion.robots import robot_spec
+from perception.geometry import project
 
 if TYPE_CHECKING:
     from cell.config import CellConfig
@@ -27,19 +28,6 @@ if TYPE_CHECKING:
 MIN_AHEAD_M = 0.05  # a bin corner nearer the lens than this along its axis is behind the camera [m]
 REACH_INSET = 0.8  # reach is tested at the bin's centre, edge midpoints and corners inset to this
 GRASP_ABOVE_FLOOR_M = 0.02  # ... at this height above the floor: a grasp on a flat object [m]
-
-
-def bin_corners(b: BinParams) -> FloatArray:
-    """(8, 3) inner corners of a bin at its floor and its rim [m], world."""
-    hx, hy = b.inner_size[0] / 2, b.inner_size[1] / 2
-    heights = (b.floor_thickness, b.floor_thickness + b.wall_height)
-    return np.array(
-        [
-            [b.center[0] + sx * hx, b.center[1] + sy * hy, z]
-            for sx, sy in itertools.product((-1, 1), (-1, 1))
-            for z in heights
-        ]
-    )
 
 
 def check_camera_view(file: Path, params: object, layout: CellLayout) -> None:
@@ -53,7 +41,7 @@ def check_camera_view(file: Path, params: object, layout: CellLayout) -> None:
         return
     key = "camera.hand_eye" if hasattr(params, "hand_eye") else "camera.pose"
     T_camera_world = np.linalg.inv(params.T_world_camera())
-    corners = bin_corners(layout.pick_bin)
+    corners = layout.pick_bin.inner_corners()
     in_camera = corners @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
     behind = in_camera[:, 2] < MIN_AHEAD_M
     if behind.any():
@@ -67,8 +55,7 @@ def check_camera_view(file: Path, params: object, layout: CellLayout) -> None:
     if not isinstance(params, DeclaresIntrinsics):
         return
     K = params.declared_intrinsics()
-    for corner, point in zip(corners, in_camera, strict=True):
-        u, v = _pixel(point, K)
+    for corner, (u, v) in zip(corners, project(in_camera, K).tolist(), strict=True):
         if not (0.0 <= u <= K.width - 1 and 0.0 <= v <= K.height - 1):
             x, y, z = corner
             raise ConfigError(
@@ -77,10 +64,6 @@ def check_camera_view(file: Path, params: object, layout: CellLayout) -> None:
                 f"the camera sees only part of the pick bin: its corner ({x:.3f}, {y:.3f}, {z:.3f}) m "
                 f"falls at pixel ({u:.0f}, {v:.0f}), outside the {K.width}x{K.height} image",
             )
-
-
-def _pixel(point: FloatArray, K: CameraIntrinsics) -> tuple[float, float]:
-    return float(K.fx * point[0] / point[2] + K.cx), float(K.fy * point[1] / point[2] + K.cy)
 
 
 def reach_points(b: BinParams, height_m: float) -> FloatArray:

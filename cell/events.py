@@ -130,7 +130,6 @@ class MetricsUpdated:
     """Rolling session metrics (``SessionMetrics.as_json()``), recomputed after each attempt."""
 
     metrics: dict[str, Any]
-    final: bool = False
 
 
 @dataclass(frozen=True)

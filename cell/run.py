@@ -25,7 +25,7 @@ from cell.bus_link import BusLink, attached_bus
 from cell.config import CellConfig
 from cell.detection_images import DetectionImages
 from cell.events import CellEvent, Ending, EventStream, FaultRaised, SessionEnded
-from cell.executive.controller import Controller
+from cell.executive.controller import STOP_TIMEOUT_S, Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
@@ -157,7 +157,8 @@ class _Run:
         if self.controller is None:
             return
         controller = self.controller
-        stop = controller.interrupt(sig.name) if self.signals.count == 1 else controller.rig.stop_arm(2.0)
+        first = self.signals.count == 1
+        stop = controller.interrupt(sig.name) if first else controller.rig.stop_arm(STOP_TIMEOUT_S)
         task = asyncio.ensure_future(stop)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)

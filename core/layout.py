@@ -6,8 +6,11 @@ against it) and a real cell (where it is measured). World frame: table top at z 
 
 from __future__ import annotations
 
+import itertools
 from typing import Annotated
 
+import numpy as np
+import numpy.typing as npt
 from pydantic import Field
 
 from core.params import StrictParams
@@ -28,6 +31,18 @@ class BinParams(StrictParams):
     wall_thickness: float = Field(0.01, gt=0.0, le=0.1)
     floor_thickness: float = Field(0.01, gt=0.0, le=0.1)
     rgba: tuple[float, float, float, float] = (0.55, 0.55, 0.6, 1.0)
+
+    def inner_corners(self) -> npt.NDArray[np.float64]:
+        """(8, 3) the bin's inner corners at its floor and at its rim [m], world."""
+        hx, hy = self.inner_size[0] / 2, self.inner_size[1] / 2
+        heights = (self.floor_thickness, self.floor_thickness + self.wall_height)
+        return np.array(
+            [
+                [self.center[0] + sx * hx, self.center[1] + sy * hy, z]
+                for sx, sy in itertools.product((-1, 1), (-1, 1))
+                for z in heights
+            ]
+        )
 
 
 class BoxParams(StrictParams):

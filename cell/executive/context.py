@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
+from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
@@ -140,6 +142,22 @@ class SkillContext:
     rig: Rig
     inbox: CommandInbox
     scene_or_none: SceneContext | None = None
+
+    def begin_attempt(self, perceived: Perceived) -> Attempt:
+        """The scene's next attempt, from this frame and its detection (journaled as it begins)."""
+        scene, detection = self.scene, perceived.detection
+        scene.attempts += 1
+        record = AttemptRecord(
+            scene.attempts,
+            perceived.frame.seq,
+            perception_ms=perceived.perception_ms,
+            wait_s=perceived.wait_s,
+            t_start=self.rig.now(),
+            rejected=dict(Counter(r.reason.value for r in detection.rejected)),  # reason -> candidates
+        )
+        attempt = scene.attempt = Attempt(record, perceived)
+        self.rig.events.emit(AttemptStarted(scene.scene, record.index, perceived.frame, detection))
+        return attempt
 
     @property
     def scene(self) -> SceneContext:

@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from cell.camera_view import CameraView, pick_bin_roi
 from cell.controller_params import ControllerParams
@@ -64,6 +65,7 @@ class Rig:
     params: ControllerParams
     events: EventStream
     calibration: Calibration | None = None
+    roi: npt.NDArray[np.bool_] | None = None  # (H, W) the pick bin in the camera's image
     last_frame: RGBDFrame | None = None  # the camera's previous frame, for the frozen check
     bad_frames: int = 0  # unusable frames in a row
 
@@ -129,10 +131,9 @@ class Rig:
         """
         frame = await self.camera.capture()
         health = self.params.health
-        roi = self.calibration.detector.roi if self.calibration is not None else None
-        if roi is None:
-            roi = pick_bin_roi(self.layout, frame)
-        problem = frame_problem(frame, self.last_frame, roi, self.now(), health)
+        if self.roi is None:  # the camera does not move: its view of the bin is found once
+            self.roi = pick_bin_roi(self.layout, frame)
+        problem = frame_problem(frame, self.last_frame, self.roi, self.now(), health)
         self.last_frame = frame
         self.charge(self.params.camera_frame_s)
         self.bad_frames = self.bad_frames + 1 if problem else 0

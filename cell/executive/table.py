@@ -42,14 +42,7 @@ class State(enum.StrEnum):
     FAULT = "fault"
 
 
-EXECUTING_STATE: dict[Phase, State] = {
-    Phase.APPROACH: State.APPROACH,
-    Phase.GRASP: State.GRASP,
-    Phase.LIFT: State.LIFT,
-    Phase.TRANSFER: State.TRANSFER,
-    Phase.PLACE: State.PLACE,
-    Phase.RETREAT: State.RETREAT,
-}
+EXECUTING_STATE: dict[Phase, State] = {p: State(f"{State.EXECUTING.value}_{p.value}") for p in Phase}
 
 
 class Outcome(enum.StrEnum):

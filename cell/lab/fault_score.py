@@ -14,11 +14,12 @@ import json
 from pathlib import Path
 from typing import Any
 
+from cell.executive.table import ENDING_OF_STATE
 from cell.journal import read_journal_checked
 from cell.session import JOURNAL, KILLED, SUMMARY, report, session_ending
 from core import CellError
 
-RESTING = ("fault", "stopped", "failed", "done")
+RESTING = tuple(state.value for state in ENDING_OF_STATE)  # where a scene comes to rest: nothing moves
 
 
 def recomputes(folder: Path) -> bool:

@@ -40,9 +40,20 @@ Clock = Callable[[], float]
 
 
 class _Wrapping:
-    """The lifecycle and description of a wrapped driver are its own."""
+    """The lifecycle and description of a wrapped driver are its own; ``strike`` records when an
+    injected fault first changed what the device did (sim clock and host monotonic clock [s])."""
 
     inner: Driver
+    clock: Clock
+    struck_t: float | None = None
+    struck_wall: float | None = None
+
+    def strike(self) -> None:
+        if self.struck_t is None:
+            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+
+    def forget_strike(self) -> None:
+        self.struck_t = self.struck_wall = None
 
     async def _connect(self) -> None:
         await self.inner.setup()
@@ -64,8 +75,6 @@ class FaultyCamera(_Wrapping, Camera):
     def __init__(self, inner: Camera, clock: Clock, seed: int = 0) -> None:
         super().__init__(inner.name)
         self.inner, self.clock = inner, clock
-        self.struck_t: float | None = None  # when the fault first changed a frame [s, sim]
-        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
         self.fault: FaultSpec | None = None
         self.frames_left = 0
         self.last: RGBDFrame | None = None
@@ -78,12 +87,11 @@ class FaultyCamera(_Wrapping, Camera):
         fault = self.fault
         if fault is not None and fault.kind == "camera_error":
             self.fault = None
-            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+            self.strike()
             raise DriverError(self.name, "injected: no frame (the camera's link is down)")
         frame = await self.inner.capture()
         if fault is not None and self.frames_left > 0:
-            if self.struck_t is None:
-                self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+            self.strike()
             self.frames_left -= 1
             frame = self._broken(frame, fault)
             if self.frames_left == 0:
@@ -116,8 +124,6 @@ class FaultyArm(_Wrapping, Arm):
         super().__init__(inner.name)
         self.inner, self.clock = inner, clock
         self.fault: FaultSpec | None = None
-        self.struck_t: float | None = None  # when the armed fault hit a motion [s, sim]
-        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
         self.stop_times: list[tuple[float, float]] = []  # the controller's stop commands (sim, wall) [s]
         self._protective = False
 
@@ -158,7 +164,7 @@ class FaultyArm(_Wrapping, Arm):
             motion.cancel()
             await asyncio.wait({motion})
             raise
-        self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+        self.strike()
         if not motion.done():
             await self.inner.stop()  # the robot stops itself
         result = await motion
@@ -179,15 +185,13 @@ class FaultyGripper(_Wrapping, Gripper):
     def __init__(self, inner: Gripper, clock: Clock) -> None:
         super().__init__(inner.name)
         self.inner, self.clock = inner, clock
-        self.struck_t: float | None = None  # when the fault first changed what the gripper did [s, sim]
-        self.struck_wall: float | None = None  # ... on the host's monotonic clock [s]
         self.fault: FaultSpec | None = None
         self.width_offset_m = 0.0
 
     def inject(self, fault: FaultSpec) -> None:
         if fault.kind == "gripper_wrong_width":
             self.width_offset_m = fault.width_offset_m  # from now on
-            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+            self.strike()
         else:
             self.fault = fault
 
@@ -197,7 +201,7 @@ class FaultyGripper(_Wrapping, Gripper):
     async def close(self, force: float) -> GripResult:
         fault, self.fault = self.fault, None
         if fault is not None:
-            self.struck_t, self.struck_wall = self.clock(), time.monotonic()
+            self.strike()
         if fault is not None and fault.kind == "gripper_error":
             raise DriverError(self.name, "injected: the gripper does not answer")
         if fault is not None and fault.kind == "gripper_no_close":
@@ -222,8 +226,9 @@ class FaultInjector:
         clock: Clock,
     ) -> None:
         self.pending = list(faults)
-        self.fired: dict[int, float] = {}  # index in ``faults`` -> when it fired [s, sim]
-        self.fired_wall: dict[int, float] = {}  # ... on the host's monotonic clock [s]
+        self.fired: dict[
+            int, tuple[float, float]
+        ] = {}  # index in ``faults`` -> when it fired (sim, host) [s]
         self.faults = faults
         self.camera, self.arm, self.gripper = camera, arm, gripper
         self.journal, self.clock = journal, clock
@@ -247,8 +252,7 @@ class FaultInjector:
 
     def _fire(self, fault: FaultSpec, attempt: int, state: str | None) -> None:
         t = self.clock()
-        self.fired[self.faults.index(fault)] = t
-        self.fired_wall[self.faults.index(fault)] = time.monotonic()
+        self.fired[self.faults.index(fault)] = (t, time.monotonic())
         self.journal.write(
             "fault_injected", name=fault.label, fault=fault.kind, attempt=attempt, state=state, t=t
         )
@@ -266,7 +270,7 @@ class FaultInjector:
         self.begun = 0
         self.fired.clear()
         for device in (self.camera, self.arm, self.gripper):
-            device.struck_t = device.struck_wall = None
+            device.forget_strike()
         self.arm.stop_times.clear()
 
     def truth(self) -> list[dict[str, Any]]:
@@ -285,13 +289,13 @@ class FaultInjector:
             device = devices.get(fault.kind.split("_")[0])
             hit, hit_wall = (device.struck_t, device.struck_wall) if device is not None else (None, None)
             if hit is None:  # a lost bus, or a device not used again after its fault was armed
-                hit, hit_wall = self.fired[i], self.fired_wall.get(i)
+                hit, hit_wall = self.fired[i]
             stop_t, stop_wall = next(((t, w) for t, w in self.arm.stop_times if t >= hit), (None, None))
             rows.append(
                 {
                     "name": fault.label,
                     "fault": fault.kind,
-                    "fired_t": self.fired[i],
+                    "fired_t": self.fired[i][0],
                     "hit_t": hit,
                     "arm_stop_t": stop_t,
                     "hit_wall": hit_wall,

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cell.executive.steps import run_plan
+from cell.lab.scenario import object_locations
 from core.layout import CellLayout
 from core.transforms import R_from_rpy, quat_xyzw_from_R
 from drivers.base import Gripper
@@ -100,7 +101,7 @@ class PickDemo:
         plan = await self.plan(x, y, yaw)
         plan_wall = time.perf_counter() - t0
         run = await run_plan(plan, self.arm, self.gripper, self.force_n, lambda: self.world.now)
-        location = self.world.ground_truth().objects()[0].location
+        (location,) = object_locations(self.world).values()  # the demo's one box, scored
         return DemoPick(
             (x, y),
             yaw,

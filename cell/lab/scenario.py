@@ -22,6 +22,11 @@ if TYPE_CHECKING:  # the sim is imported only where a session has one
     from drivers.sim import SimWorld
 
 
+def object_locations(world: SimWorld) -> dict[str, str]:
+    """Where every object of the sim world is (ground truth: for scoring, never for deciding)."""
+    return {o.name: o.location for o in world.ground_truth().objects()}
+
+
 class TruthRecorder:
     """Journals ground truth beside the controller's own records, for scoring after the fact.
 
@@ -37,7 +42,7 @@ class TruthRecorder:
         self._in_pick_bin: set[str] = set()
 
     def _locations(self) -> dict[str, str]:
-        return {o.name: o.location for o in self.world.ground_truth().objects()}
+        return object_locations(self.world)
 
     def scene_started(self, scene: int) -> None:
         self.scene = scene

@@ -28,7 +28,7 @@ class Calibrate(Skill):
                 frames.append(frame)
         background = make_background(frames, rig.perception.background)
         detector = GraspDetector(rig.perception, background)
-        detector.roi = pick_bin_roi(rig.layout, frames[0])
-        rig.calibration = Calibration(background, detector, CameraView.of(rig.layout, frames[0]))
+        detector.roi = roi = pick_bin_roi(rig.layout, frames[0]) if rig.roi is None else rig.roi
+        rig.calibration = Calibration(background, detector, CameraView.of(rig.layout, frames[0], roi))
         rig.events.emit(Calibrated(len(frames), rig.now()))
         return Outcome.CALIBRATED

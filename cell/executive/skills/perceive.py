@@ -91,13 +91,11 @@ class Detect(Skill):
 def unusable(ctx: SkillContext, frame: RGBDFrame, problem: str) -> Outcome:
     """A frame nothing can be decided from: the attempt waiting for it (or a new one, begun from
     it) fails as ``camera_blind``, and the count of empty frames starts again."""
-    from cell.executive.skills.plan import begin_attempt  # planning begins attempts too
-
     scene = ctx.scene
     scene.frame, scene.frame_problem, scene.perceived = None, None, None
     scene.empty_frames = 0
     nothing = Detection([], [], [], reason=problem)
-    attempt = scene.attempt or begin_attempt(ctx, Perceived(frame, nothing, 0.0, 0.0))
+    attempt = scene.attempt or ctx.begin_attempt(Perceived(frame, nothing, 0.0, 0.0))
     if not attempt.judged:
         attempt.record.failure, attempt.record.detail = FailureKind.CAMERA_BLIND, problem
     return Outcome.TO_VERIFY

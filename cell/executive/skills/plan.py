@@ -8,20 +8,17 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections import Counter
 
 from cell.camera_view import split_for_capture
-from cell.events import AttemptStarted
-from cell.executive.context import Attempt, Perceived, SkillContext
+from cell.executive.context import SkillContext
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
-from cell.records import AttemptRecord
 from core import CellError, FailureKind
 from motion.errors import MotionError
 from motion.plan import PickPlan, plan_pick
 from perception.report import grasp_json
-from perception.types import Detection, GraspPose
+from perception.types import GraspPose
 
 
 class PlanPick(Skill):
@@ -34,7 +31,7 @@ class PlanPick(Skill):
         perceived = scene.perceived
         if perceived is None:
             raise CellError("planning entered without a detection (a table error)")
-        attempt = begin_attempt(ctx, perceived)
+        attempt = ctx.begin_attempt(perceived)
         record, detection = attempt.record, perceived.detection
         if not detection.grasps:
             nan = record.rejected.get("nan_depth", 0)
@@ -58,23 +55,6 @@ class PlanPick(Skill):
         else:
             attempt.steps = list(plan.steps)
         return Outcome.PLANNED
-
-
-def begin_attempt(ctx: SkillContext, perceived: Perceived) -> Attempt:
-    """The scene's next attempt, from this frame and its detection (journaled as it begins)."""
-    scene, detection = ctx.scene, perceived.detection
-    scene.attempts += 1
-    record = AttemptRecord(
-        scene.attempts,
-        perceived.frame.seq,
-        perception_ms=perceived.perception_ms,
-        wait_s=perceived.wait_s,
-        t_start=ctx.rig.now(),
-        rejected=rejection_counts(detection),
-    )
-    attempt = scene.attempt = Attempt(record, perceived)
-    ctx.rig.events.emit(AttemptStarted(scene.scene, record.index, perceived.frame, detection))
-    return attempt
 
 
 async def plan_first(
@@ -103,8 +83,3 @@ async def plan_first(
             rig.charge(time.perf_counter() - t0)
         await asyncio.sleep(0)  # commands (an e-stop) are served between plans
     return None, None, first_failure or (FailureKind.NO_FEASIBLE_GRASP, "no grasp to plan")
-
-
-def rejection_counts(detection: Detection) -> dict[str, int]:
-    """How many candidates each validation reason rejected."""
-    return dict(Counter(r.reason.value for r in detection.rejected))
