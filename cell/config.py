@@ -23,8 +23,11 @@ from cell.faults import FaultSpec
 from core.errors import ConfigError
 from core.layout import CellLayout
 from core.params import StrictParams, validate_params
+from drivers.base import FitsGripper
 from drivers.registry import parse_section
+from motion.errors import MotionError
 from motion.plan import PlanParams
+from motion.robots import robot_spec
 from perception.pipeline import PerceptionParams
 
 DRIVER_KINDS: tuple[str, ...] = ("world", "camera", "arm", "gripper")
@@ -153,6 +156,7 @@ def load_config(path: Path | str) -> CellConfig:
         name, params = parse_section(section, kind, path, kind)
         drivers[kind] = DriverSection(name, params)
     _check_robot_base(path, drivers)
+    _fit_world_to_gripper(path, drivers)
     check_camera_view(path, drivers["camera"].params, top.layout)
     if top.faults and "world" not in drivers:
         raise ConfigError(path, "faults", "fault injection is for simulated cells (a world section)")
@@ -168,6 +172,27 @@ def load_config(path: Path | str) -> CellConfig:
         top.bus,
         top.faults,
     )
+
+
+def _fit_world_to_gripper(path: Path, drivers: dict[str, DriverSection]) -> None:
+    """A sim world sizes its objects to the gripper of the robot the arm names (``arm.robot``), so
+    no config keeps the gripper's widths in sync by hand.
+
+    Raises:
+        ConfigError: ``world.scene.grasp_width_m`` asks for objects that gripper cannot hold.
+    """
+    world, arm = drivers.get("world"), drivers.get("arm")
+    robot = getattr(arm.params, "robot", None) if arm is not None else None
+    if world is None or not isinstance(world.params, FitsGripper) or not isinstance(robot, str):
+        return
+    try:
+        gripper = robot_spec(robot).gripper
+    except MotionError:
+        return  # a robot the motion layer does not know: the arm's own section reports it
+    try:
+        drivers["world"] = DriverSection(world.driver, world.params.for_gripper(gripper))
+    except ValueError as exc:
+        raise ConfigError(path, "world.scene.grasp_width_m", f"{exc} ({robot})") from None
 
 
 def _check_robot_base(path: Path, drivers: dict[str, DriverSection]) -> None:

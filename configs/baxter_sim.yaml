@@ -27,7 +27,6 @@ world:
     kind: pile                      # single | pile | packed
     objects: 8
     classes: [box, round, complex]
-    max_grasp_width: 0.055          # electric gripper: 20-61.7 mm openings, with margin [m]
     size_range: [0.03, 0.08]        # longest side of an object [m]
 
 camera:
@@ -56,9 +55,3 @@ gripper:
   driver: sim_gripper
   force_n: 35.0
 
-perception:
-  gripper:
-    max_opening_m: 0.0617           # must match the robot's gripper (docs/robots.md)
-    min_opening_m: 0.02             # fingers in slots 20 mm apart
-    finger_width_m: 0.02
-    finger_thickness_m: 0.01

@@ -53,8 +53,3 @@ gripper:
   host: 192.168.1.10                # the Robotiq URCap serves port 63352 on the UR controller
   max_width_m: 0.085
 
-perception:
-  gripper:
-    max_opening_m: 0.085            # must match the robot's gripper (docs/robots.md)
-    finger_width_m: 0.022
-    finger_thickness_m: 0.012

@@ -27,7 +27,6 @@ world:
     kind: pile                      # single | pile | packed
     objects: 8
     classes: [box, round, complex]
-    max_grasp_width: 0.075          # Robotiq 2F-85-like stroke 0.085 m, with margin [m]
     size_range: [0.035, 0.10]       # longest side of an object [m]
 
 camera:
@@ -56,8 +55,3 @@ gripper:
   driver: sim_gripper
   force_n: 60.0
 
-perception:
-  gripper:
-    max_opening_m: 0.085            # must match the robot's gripper (docs/robots.md)
-    finger_width_m: 0.022
-    finger_thickness_m: 0.012

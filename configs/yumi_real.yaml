@@ -2,7 +2,8 @@
 # Arm: EGM streaming (PickcellEGM.mod in T_ROB_R), gripper: PickcellGripper.mod in a background
 # task, both in drivers/real/rapid/; camera: RealSense. Install: pip install 'pickcell[yumi,realsense]'.
 # YuMi's right arm on the table with a smaller pick bin and place bin in its short reach; the
-# camera hangs 0.85 m above the table, clear of YuMi's raised elbow.
+# camera hangs 0.85 m above the table, clear of YuMi's raised elbow. The pick bin sits out to the
+# arm's right, clear of the shoulder's singularity (configs/yumi_sim.yaml says why).
 cell_id: yumi-real
 seed: 0
 
@@ -10,16 +11,16 @@ layout:
   table_size: [1.6, 1.6, 0.05]      # [m], top at z = 0
   table_center: [0.3, 0.0]
   pick_bin:
-    center: [0.36, -0.20]           # [m]
+    center: [0.24, -0.42]           # [m]
     inner_size: [0.26, 0.22]        # [m]
     wall_height: 0.07               # [m]
   place_bin:
-    center: [0.17, -0.42]
+    center: [0.30, -0.17]
     inner_size: [0.18, 0.16]
     wall_height: 0.07
   obstacles:
     # Camera mount (a Kinect-sized body) just above the camera's optical centre.
-    - center: [0.36, -0.2, 0.89]
+    - center: [0.24, -0.42, 0.89]
       size: [0.28, 0.08, 0.06]
 
 camera:
@@ -28,7 +29,7 @@ camera:
   height: 480
   fps: 30
   hand_eye:                         # the colour optical frame in YuMi's base frame (calibrate yours)
-    xyz: [0.31, -0.20, 0.85]
+    xyz: [0.19, -0.42, 0.85]
     rpy: [3.141592653589793, 0.0, -1.5707963267948966]
   robot_base:                       # must equal arm.base_xyz / base_rpy
     xyz: [0.05, 0.0, 0.0]
@@ -47,12 +48,6 @@ gripper:
   host: 192.168.125.1
   task: T_GRIP_R
 
-perception:
-  gripper:
-    max_opening_m: 0.07             # must match the robot's gripper (docs/robots.md)
-    min_opening_m: 0.02             # custom fingers mounted 20 mm apart
-    finger_width_m: 0.016
-    finger_thickness_m: 0.008
 
 motion:
   safe_height_m: 0.20               # YuMi's short arm: transfer lower, away from the wrist singularity

@@ -1,5 +1,8 @@
 # YuMi's right arm on the table with a smaller pick bin and place bin in its short reach; the
-# camera hangs 0.85 m above the table, clear of YuMi's raised elbow.
+# camera hangs 0.85 m above the table, clear of YuMi's raised elbow. The pick bin sits out to the
+# arm's right, where every grasp `cell check` plans in it (vertical at any yaw, tilted up to 25
+# degrees towards its centre at the walls and corners) has its approach and lift clear of the
+# shoulder's singularity; the place bin sits nearer the robot.
 cell_id: yumi-sim
 seed: 0
 
@@ -7,16 +10,16 @@ layout:
   table_size: [1.6, 1.6, 0.05]      # [m], top at z = 0
   table_center: [0.3, 0.0]
   pick_bin:
-    center: [0.36, -0.20]           # [m]
+    center: [0.24, -0.42]           # [m]
     inner_size: [0.26, 0.22]        # [m]
     wall_height: 0.07               # [m]
   place_bin:
-    center: [0.17, -0.42]
+    center: [0.30, -0.17]
     inner_size: [0.18, 0.16]
     wall_height: 0.07
   obstacles:
     # Camera mount (a Kinect-sized body) just above the camera's optical centre.
-    - center: [0.36, -0.2, 0.89]
+    - center: [0.24, -0.42, 0.89]
       size: [0.28, 0.08, 0.06]
 
 world:
@@ -26,7 +29,6 @@ world:
     kind: pile                      # single | pile | packed
     objects: 8
     classes: [box, round, complex]
-    max_grasp_width: 0.06           # smart gripper with custom fingers: 20-70 mm openings [m]
     size_range: [0.03, 0.07]        # longest side of an object [m]
 
 camera:
@@ -36,7 +38,7 @@ camera:
   horizontal_fov_deg: 57.0          # Kinect v1 colour FOV 57 x 43 degrees
   pose:
     # Optical frame: z down onto the bin, image "down" towards the robot.
-    xyz: [0.36, -0.20, 0.85]
+    xyz: [0.24, -0.42, 0.85]
     rpy: [3.141592653589793, 0.0, -1.5707963267948966]
   noise:
     enabled: true
@@ -55,12 +57,6 @@ gripper:
   driver: sim_gripper
   force_n: 20.0                     # the smart gripper's maximum
 
-perception:
-  gripper:
-    max_opening_m: 0.07             # must match the robot's gripper (docs/robots.md)
-    min_opening_m: 0.02             # custom fingers mounted 20 mm apart
-    finger_width_m: 0.016
-    finger_thickness_m: 0.008
 
 motion:
   safe_height_m: 0.20               # YuMi's short arm: transfer lower, away from the wrist singularity

@@ -30,6 +30,7 @@ from core import (
     JointTrajectory,
     RGBDFrame,
 )
+from core.gripper import GripperSpec
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +48,14 @@ class DeclaresIntrinsics(Protocol):
     """Camera parameters that fix the image before it connects (a sim camera's size and FOV)."""
 
     def declared_intrinsics(self) -> CameraIntrinsics: ...
+
+
+@runtime_checkable
+class FitsGripper(Protocol):
+    """World parameters that size what they create to the arm's gripper (a sim world's objects):
+    loading a config fills in what they leave out from the robot its arm names."""
+
+    def for_gripper(self, gripper: GripperSpec) -> BaseModel: ...
 
 
 class Driver(ABC):

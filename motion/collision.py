@@ -1,10 +1,13 @@
 """Collision checks of the arm and gripper against the static cell, with coal via Pinocchio.
 
 The cell model is a list of boxes (table, bin floors and walls, camera mount) in the world. The
-robot's collision geometry comes from its composed URDF with the fingers locked fully open, the
-widest the hand gets. Pairs are every moving robot geometry against every box; geometry fixed to
-the robot's base (pedestal, torso) is left out, since it rests on the table by design. Self
-collision is not checked (the plans move between a few known, collision-free postures).
+robot's collision geometry comes from its composed URDF, whose palm and fingers are the one
+gripper model (:class:`core.gripper.HandModel`); the fingers are placed at the opening a step
+plans (:meth:`CellCollisionModel.set_opening`: the grasp's opening plus the model's margin on
+the way in, fully open after the release), the same model perception validated the grasp with.
+Pairs are every moving robot geometry against every box; geometry fixed to the robot's base
+(pedestal, torso) is left out, since it rests on the table by design. Self collision is not
+checked (the plans move between a few known, collision-free postures).
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from core.gripper import HandModel
 from core.layout import CellLayout
 from motion.kinematics import ArmKinematics
+from motion.urdf import FINGER_LINKS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -32,10 +37,13 @@ class CellBox:
 
 
 class CellCollisionModel:
-    """Answers whether a joint configuration puts the robot into the cell."""
+    """Answers whether a joint configuration puts the robot into the cell, fingers at an opening."""
 
-    def __init__(self, kin: ArmKinematics, boxes: list[CellBox], margin_m: float = 0.002) -> None:
+    def __init__(
+        self, kin: ArmKinematics, boxes: list[CellBox], hand: HandModel, margin_m: float = 0.002
+    ) -> None:
         self.kin = kin
+        self.hand = hand
         full_geom = pin.buildGeomFromUrdf(kin.full_model, str(kin.urdf), pin.GeometryType.COLLISION)
         _, geom = pin.buildReducedModel(kin.full_model, full_geom, kin.locked_joints, kin.q_lock)
         robot_ids = [i for i, g in enumerate(geom.geometryObjects) if g.parentJoint != 0]
@@ -51,6 +59,28 @@ class CellCollisionModel:
         self.geom = geom
         self.data = pin.GeometryData(geom)
         self.names = [g.name for g in geom.geometryObjects]
+        # The fingers' geometry as built (locked fully open) and the way each one closes: along
+        # the palm's x, inwards (the left finger opens along -x, the right along +x).
+        self._fingers = [
+            (i, geom.geometryObjects[i].placement.copy(), sign)
+            for i, name in enumerate(self.names)
+            for link, sign in zip(FINGER_LINKS, (-1.0, 1.0), strict=True)
+            if name.startswith(link)
+        ]
+        self._open_travel = kin.spec.gripper.stroke_m / 2 if kin.fingers_open else 0.0
+        self.opening_m = float("nan")
+
+    def set_opening(self, width_m: float, margin: bool = True) -> None:
+        """Place the fingers ``width_m`` [m] apart (plus the hand model's margin if ``margin``)."""
+        hand = self.hand
+        width = float(hand.modelled_width(np.array(width_m))) if margin else hand.spec.clamp_width(width_m)
+        if width == self.opening_m:
+            return
+        travel = (width - hand.spec.closed_width_m) / 2
+        for i, built, sign in self._fingers:
+            shift = sign * (travel - self._open_travel) * built.rotation[:, 0]
+            self.geom.geometryObjects[i].placement = pin.SE3(built.rotation, built.translation + shift)
+        self.opening_m = width
 
     def first_collision(self, q: FloatArray) -> tuple[str, str] | None:
         """The first colliding (robot part, cell box) pair at joints ``q``, or None."""

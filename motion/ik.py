@@ -1,8 +1,8 @@
-"""Damped-least-squares IK of the TCP with joint limits, several seeds, top-down grasps.
+"""Damped-least-squares IK of the TCP with joint limits and several seeds, for any grasp pose.
 
-A parallel gripper is symmetric under a half turn about its approach axis, so a top-down grasp
-at yaw and at yaw + pi are the same grasp; the solver tries both and keeps the solution whose
-joints (the wrist's above all) stay nearest the current configuration.
+A parallel gripper is symmetric under a half turn about its approach axis, so a grasp and its
+half turn are the same grasp; the solver tries both and keeps the solution whose joints (the
+wrist's above all) stay nearest the current configuration.
 """
 
 from __future__ import annotations
@@ -14,10 +14,14 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from core.gripper import grasp_frame
 from motion.errors import Unreachable
 from motion.kinematics import ArmKinematics
 
 FloatArray = npt.NDArray[np.float64]
+STALL_WINDOW = 15  # iterations over which a run must cut its error by a tenth ...
+STALL_FAR = 0.05  # ... while its error (position [m] and rotation [rad] together) is above this
+HALF_TURN = np.diag([-1.0, -1.0, 1.0, 1.0])  # pi about the TCP's approach axis
 
 
 @dataclass(frozen=True)
@@ -32,13 +36,7 @@ class IKParams:
 
 def top_down(position: FloatArray, yaw: float) -> FloatArray:
     """(4, 4) TCP pose with the approach axis (z) down and the closing axis (x) at ``yaw``."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    T = np.eye(4)
-    T[:3, 0] = (c, s, 0.0)
-    T[:3, 1] = (s, -c, 0.0)
-    T[:3, 2] = (0.0, 0.0, -1.0)
-    T[:3, 3] = position
-    return T
+    return grasp_frame(position, yaw)
 
 
 def _describe(T: FloatArray) -> str:
@@ -50,17 +48,26 @@ def _describe(T: FloatArray) -> str:
 def solve_from(
     kin: ArmKinematics, T_world_target: FloatArray, seed: FloatArray, params: IKParams
 ) -> tuple[FloatArray, float, float]:
-    """One DLS run from ``seed``; returns (q, position error [m], rotation error [rad])."""
+    """One DLS run from ``seed``; returns (q, position error [m], rotation error [rad]).
+
+    A run stuck against the joint limits (its error not a tenth smaller over ``STALL_WINDOW``
+    iterations while still far off) gives up early: another seed will do better.
+    """
     target = pin.SE3(kin.T_base_world @ T_world_target)
     q = kin.clip(np.asarray(seed, dtype=float))
     err = np.full(6, np.inf)
-    for _ in range(params.max_iterations):
+    history: list[float] = []
+    for i in range(params.max_iterations):
         current = kin.fk_se3(q)
         err = pin.log6(current.actInv(target)).vector
+        size = float(np.linalg.norm(err))
         if (
             np.linalg.norm(err[:3]) < params.tol_position_m
             and np.linalg.norm(err[3:]) < params.tol_rotation_rad
         ):
+            break
+        history.append(size)
+        if i >= STALL_WINDOW and size > STALL_FAR and size > 0.9 * history[i - STALL_WINDOW]:
             break
         J = kin.local_jacobian(q)
         dq = J.T @ np.linalg.solve(J @ J.T + params.damping * np.eye(6), err)
@@ -88,23 +95,61 @@ def solve(
     rng = rng or np.random.default_rng(0)
     lo, hi = kin.limits.lower, kin.limits.upper
     span_lo, span_hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
-    seeds = [np.asarray(q_current, dtype=float), *extra_seeds]
-    seeds += [rng.uniform(span_lo, span_hi) for _ in range(params.random_seeds)]
+    given = [np.asarray(q_current, dtype=float), *extra_seeds]
+    seeds = given + [rng.uniform(span_lo, span_hi) for _ in range(params.random_seeds)]
     best_err = np.inf
-    solutions = []
-    for seed in seeds:
+    solutions: list[FloatArray] = []
+    for k, seed in enumerate(seeds):
+        if solutions and (k == 1 or k == len(given)):
+            # The current configuration converged (nearest by construction), or one of the
+            # given seeds did: random seeds are for poses none of those reach.
+            break
         q, e_pos, e_rot = solve_from(kin, T_world_target, seed, params)
         best_err = min(best_err, e_pos)
         if e_pos < params.tol_position_m * 10 and e_rot < params.tol_rotation_rad * 10:
             solutions.append(q)
-            if seed is seeds[0]:
-                break  # the current configuration converged: nearest by construction
     if not solutions:
         raise Unreachable(
             _describe(T_world_target),
             f"IK did not converge from {len(seeds)} seeds (best position error {best_err:.3f} m)",
         )
     return min(solutions, key=lambda q: float(np.abs(q - q_current).sum()))
+
+
+def solve_grasp(
+    kin: ArmKinematics,
+    T_world_tcp: FloatArray,
+    q_current: FloatArray,
+    extra_seeds: Sequence[FloatArray] = (),
+    params: IKParams | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Joints for a grasp pose (any approach direction) or its half turn about the approach axis.
+
+    A parallel gripper is the same grasp turned by pi about its approach (z) axis; both are
+    tried and the one whose joints (the last, the wrist's rotation, weighted double) stay
+    nearest ``q_current`` is kept.
+
+    Returns:
+        The joints [rad] and the TCP pose actually used (4, 4).
+
+    Raises:
+        Unreachable: Neither pose is reachable.
+    """
+    weights = np.ones(kin.n)
+    weights[-1] = 2.0
+    found: list[tuple[float, FloatArray, FloatArray]] = []
+    errors = []
+    for T in (T_world_tcp, T_world_tcp @ HALF_TURN):
+        try:
+            q = solve(kin, T, q_current, extra_seeds, params)
+        except Unreachable as exc:
+            errors.append(exc.reason)
+            continue
+        found.append((float((weights * np.abs(q - q_current)).sum()), q, T))
+    if not found:
+        raise Unreachable(_describe(T_world_tcp), "; ".join(errors))
+    _, q, used = min(found, key=lambda f: f[0])
+    return q, used
 
 
 def solve_top_down(
@@ -115,26 +160,11 @@ def solve_top_down(
     extra_seeds: Sequence[FloatArray] = (),
     params: IKParams | None = None,
 ) -> tuple[FloatArray, float]:
-    """Joints for a top-down grasp at ``position`` [m] and ``yaw`` or ``yaw + pi`` [rad].
-
-    Returns the joints and the yaw actually used, whichever keeps the joints (the last, the
-    wrist's rotation, weighted double) nearest ``q_current``.
+    """Joints for a vertical grasp at ``position`` [m] and ``yaw`` or ``yaw + pi`` [rad]
+    (:func:`solve_grasp`); returns the joints and the yaw used, in (-pi, pi].
 
     Raises:
         Unreachable: Neither yaw is reachable.
     """
-    weights = np.ones(kin.n)
-    weights[-1] = 2.0
-    found: list[tuple[float, FloatArray, float]] = []
-    errors = []
-    for candidate in (yaw, yaw + np.pi):
-        try:
-            q = solve(kin, top_down(position, candidate), q_current, extra_seeds, params)
-        except Unreachable as exc:
-            errors.append(exc.reason)
-            continue
-        found.append((float((weights * np.abs(q - q_current)).sum()), q, candidate))
-    if not found:
-        raise Unreachable(_describe(top_down(position, yaw)), "; ".join(errors))
-    _, q, used = min(found, key=lambda f: f[0])
-    return q, float(np.arctan2(np.sin(used), np.cos(used)))
+    q, used = solve_grasp(kin, top_down(position, yaw), q_current, extra_seeds, params)
+    return q, float(np.arctan2(used[1, 0], used[0, 0]))

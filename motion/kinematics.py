@@ -35,6 +35,7 @@ class ArmKinematics:
             for name in FINGER_JOINTS:
                 q_lock[full.joints[full.getJointId(name)].idx_q] = spec.gripper.stroke_m / 2
         locked = [full.getJointId(n) for n in full.names[1:] if n not in spec.arm_joints]
+        self.fingers_open = fingers_open
         self.q_lock = q_lock
         self.locked_joints = locked
         self.model = pin.buildReducedModel(full, locked, q_lock)

@@ -1,9 +1,11 @@
 """Pick-and-place plans, checked in full before anything moves.
 
-observe -> pre-grasp above the grasp -> straight approach down -> close -> straight lift to the
-safe height -> transfer above the place bin -> open -> retreat to observe. Every sample of every
-segment is within the joint limits (Ruckig extrema and line checks), every pose was reached by IK,
-and configurations every ``collision_step_s`` are checked against the cell model.
+observe -> pre-grasp back along the grasp's approach axis -> straight approach (vertical, or
+tilted as the grasp is) -> close -> straight lift to the safe height -> transfer above the place
+bin -> open -> retreat to observe. Every sample of every segment is within the joint limits
+(Ruckig extrema and line checks), every pose was reached by IK, and configurations every
+``collision_step_s`` are checked against the cell model, the fingers at the opening each step
+plans (the grasp's opening plus the hand model's margin until the release, fully open after).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from core import JointTrajectory, StepName
 from core.params import StrictParams
 from motion.collision import CellCollisionModel
 from motion.errors import LimitViolation, PlanCollision
-from motion.ik import solve, solve_top_down, top_down
+from motion.ik import solve, solve_grasp, top_down
 from motion.kinematics import ArmKinematics
 from motion.trajectory import cartesian_line, joint_move
 
@@ -53,6 +55,7 @@ class Step:
 class PickPlan:
     steps: list[Step] = field(default_factory=list)
     grasp_yaw: float = 0.0
+    T_grasp: FloatArray = field(default_factory=lambda: np.eye(4))  # the TCP pose used at closing
 
     @property
     def motion_time_s(self) -> float:
@@ -62,8 +65,14 @@ class PickPlan:
         return next(s for s in self.steps if s.name == name)
 
 
+OPEN_AFTER = (StepName.RELEASE, StepName.RETREAT)  # the fingers are fully open from the release on
+
+
 def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) -> None:
-    """Raises PlanCollision at the first sampled configuration of ``step`` inside the cell."""
+    """Raises PlanCollision at the first sampled configuration of ``step`` inside the cell.
+
+    The fingers are where the step has them: ``collision``'s opening is set by the caller.
+    """
     traj = step.trajectory
     if traj is None:
         return
@@ -79,8 +88,7 @@ def plan_pick(
     kin: ArmKinematics,
     collision: CellCollisionModel | None,
     q_start: FloatArray,
-    grasp_position: FloatArray,
-    grasp_yaw: float,
+    T_grasp: FloatArray,
     opening_m: float,
     place_position: FloatArray,
     params: PlanParams | None = None,
@@ -88,8 +96,8 @@ def plan_pick(
     """The whole pick and place, checked.
 
     Args:
-        grasp_position: TCP at closing [m], world.
-        grasp_yaw: Closing direction about world z [rad]; yaw + pi is used if nearer.
+        T_grasp: (4, 4) TCP pose at closing, world: z the approach, x the closing direction
+            (:func:`core.gripper.grasp_frame`); its half turn about z is used if nearer.
         opening_m: Opening to approach with [m] (clipped to the stroke).
         place_position: TCP above the place bin where the object is released [m], world.
 
@@ -101,12 +109,17 @@ def plan_pick(
     joints = spec.arm_joints
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
-    pre = grasp_position + np.array([0.0, 0.0, params.pregrasp_height_m])
-    q_pre, yaw = solve_top_down(kin, pre, grasp_yaw, np.array(spec.home), seeds)
-    T_pre, T_grasp = top_down(pre, yaw), top_down(grasp_position, yaw)
+    grasp_position = T_grasp[:3, 3]
+    T_pre = T_grasp.copy()
+    T_pre[:3, 3] = grasp_position - params.pregrasp_height_m * T_grasp[:3, 2]  # back along the approach
+    q_pre, T_pre = solve_grasp(kin, T_pre, np.array(spec.home), seeds)
+    T_grasp = T_pre.copy()
+    T_grasp[:3, 3] = grasp_position
+    yaw = float(np.arctan2(T_grasp[1, 0], T_grasp[0, 0]))
     safe = grasp_position.copy()
-    safe[2] = max(params.safe_height_m, pre[2])
-    T_safe = top_down(safe, yaw)
+    safe[2] = max(params.safe_height_m, T_pre[2, 3])
+    T_safe = T_grasp.copy()
+    T_safe[:3, 3] = safe
     approach = cartesian_line(
         kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach"
     )
@@ -150,7 +163,7 @@ def plan_pick(
             )
         )
     lift, transfer = min(options, key=lambda o: o[0].duration + o[1].duration)
-    width = float(np.clip(opening_m, spec.gripper.closed_width_m, spec.gripper.max_width_m))
+    width = spec.gripper.clamp_width(opening_m)
     plan = PickPlan(
         steps=[
             Step(StepName.OPEN, gripper="open", width_m=width),
@@ -163,8 +176,13 @@ def plan_pick(
             Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
         ],
         grasp_yaw=yaw,
+        T_grasp=T_grasp,
     )
     if collision is not None:
         for step in plan.steps:
+            if step.name in OPEN_AFTER:
+                collision.set_opening(spec.gripper.max_width_m, margin=False)
+            else:
+                collision.set_opening(width)
             check_collisions(collision, step, params.collision_step_s)
     return plan

@@ -14,41 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from core import JointLimits
+from core.gripper import GripperSpec
 from motion.errors import MotionError
 
 ROBOTS_DIR = "cmeel.prefix/share/example-robot-data/robots"
-
-
-@dataclass(frozen=True)
-class GripperSpec:
-    """A parallel gripper modelled as a palm and two prismatic fingers.
-
-    Attributes:
-        stroke_m: Full opening [m]; each finger travels half of it.
-        palm_size_m: (x, y, z) of the palm box [m], z along the approach.
-        finger_size_m: (x, y, z) of each finger box [m]: x along closing, y across, z length.
-        max_force_n: Largest grip force [N].
-        speed_m_s: Finger closing speed [m/s].
-        closed_width_m: Opening with both fingers fully closed [m]: 0 for fingers that meet,
-            more where the fingers are mounted apart (Baxter's slots, custom YuMi fingers).
-    """
-
-    stroke_m: float
-    palm_size_m: tuple[float, float, float]
-    finger_size_m: tuple[float, float, float]
-    max_force_n: float
-    speed_m_s: float
-    closed_width_m: float = 0.0
-
-    @property
-    def max_width_m(self) -> float:
-        """Widest opening [m]."""
-        return self.closed_width_m + self.stroke_m
-
-    @property
-    def tcp_offset_m(self) -> float:
-        """Flange to TCP along the approach [m]: 1 cm above the fingertips."""
-        return self.palm_size_m[2] + self.finger_size_m[2] - 0.01
 
 
 @dataclass(frozen=True)

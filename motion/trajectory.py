@@ -123,6 +123,9 @@ def line_duration(length: float, v_max: float, a_max: float, end_speed: float = 
     return best
 
 
+RETIME_SLACK = 1.05  # a retimed line keeps this much below the fastest joint's limit
+
+
 def cartesian_line(
     kin: ArmKinematics,
     q_start: FloatArray,
@@ -133,6 +136,7 @@ def cartesian_line(
     accel: float,
     name: str = "line",
     end_speed: float = 0.0,
+    retime: bool = True,
 ) -> JointTrajectory:
     """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
 
@@ -141,6 +145,9 @@ def cartesian_line(
     time law (zero speed and acceleration at the start, zero acceleration and ``end_speed`` [m/s]
     at the end; the minimum-jerk profile when ``end_speed`` is 0) keeps speed [m/s] and
     acceleration [m/s^2] near the given values, so the next segment can start moving.
+
+    A line that ends at rest and whose joints would outrun their speed limits (near a
+    singularity) is planned once more, slower by the ratio it exceeded them (``retime``).
 
     Raises:
         Unreachable: IK fails along the line.
@@ -169,7 +176,14 @@ def cartesian_line(
     )
     limits = kin.limits
     _check_positions(name, kin.spec.arm_joints, positions.min(axis=0), positions.max(axis=0), limits)
-    over = np.abs(velocities).max(axis=0) - limits.velocity
+    peak = np.abs(velocities).max(axis=0)
+    over = peak - limits.velocity
+    if (over > 0).any() and end_speed == 0.0 and retime:
+        # Near a singularity the joints outrun the TCP: the same path, slower, within the limits.
+        k = RETIME_SLACK * float((peak / limits.velocity).max())
+        return cartesian_line(
+            kin, q_start, T_start, T_end, dt, speed / k, accel / k**2, name, 0.0, retime=False
+        )
     if (over > 0).any():
         j = int(np.argmax(over))
         raise LimitViolation(

@@ -16,13 +16,14 @@ import numpy as np
 import numpy.typing as npt
 
 from core import ArmModel
+from core.gripper import FINGER_LEFT, FINGER_RIGHT, PALM, GripperSpec
 from motion.errors import MotionError
-from motion.robots import GripperSpec, RobotSpec
+from motion.robots import RobotSpec
 
 TCP_FRAME = "gripper_tcp"
-PALM_LINK = "gripper_palm"
+PALM_LINK = PALM
 FINGER_JOINTS = ("gripper_finger_left_joint", "gripper_finger_right_joint")
-FINGER_LINKS = ("gripper_finger_left", "gripper_finger_right")
+FINGER_LINKS = (FINGER_LEFT, FINGER_RIGHT)
 
 
 def cache_dir() -> Path:

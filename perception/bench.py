@@ -14,18 +14,13 @@ from typing import Any
 import numpy as np
 
 from core import RGBDFrame
-from perception.background import BackgroundModel
-from perception.pipeline import GraspDetector, PerceptionParams
+from perception.pipeline import GraspDetector
 
 
 def bench_perception(
-    frames_by_count: Mapping[int, Sequence[RGBDFrame]],
-    params: PerceptionParams,
-    background: BackgroundModel,
-    repeats: int,
+    frames_by_count: Mapping[int, Sequence[RGBDFrame]], detector: GraspDetector, repeats: int
 ) -> dict[str, Any]:
     """p50/p95 latency [ms] per object count, each frame detected ``repeats`` times."""
-    detector = GraspDetector(params, background)
     rows = {}
     for count, frames in frames_by_count.items():
         times, grasps = [], []

@@ -58,24 +58,21 @@ def deproject(uv: FloatArray, depth: FloatArray | float, K: CameraIntrinsics) ->
     return np.concatenate([xy * z[..., None], np.broadcast_to(z, xy.shape[:-1])[..., None]], axis=-1)
 
 
-def grasp_poses(
-    rects: list[GraspRect],
-    top_depth: FloatArray,
-    approach_depth: FloatArray,
-    object_height: FloatArray,
-    T_world_camera: FloatArray,
-    K: CameraIntrinsics,
-) -> list[GraspPose]:
-    """World grasps from image grasps, deprojected with perspective and distortion.
+def rect_world(
+    rects: list[GraspRect], top_depth: FloatArray, T_world_camera: FloatArray, K: CameraIntrinsics
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Where image grasps lie in the world, deprojected with perspective and distortion.
 
     The centre and both finger faces of each rect are deprojected at its object's top depth
-    ``top_depth`` (N,) [m] and moved to the world; the TCP then goes ``approach_depth`` (N,) [m]
-    below that point along world -z. Yaw comes from the two finger points in the world, so a
-    tilted camera or lens distortion does not skew it, folded into (-pi/2, pi/2] by the
-    gripper's symmetry. Scores are the rects' own.
+    ``top_depth`` (N,) [m] and moved to the world. Yaw comes from the two finger points in the
+    world, so a tilted camera or lens distortion does not skew it, folded into (-pi/2, pi/2] by
+    the gripper's symmetry.
+
+    Returns:
+        The centres at the top (N, 3) [m], yaws (N,) [rad] and openings (N,) [m].
     """
     if not rects:
-        return []
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0)
     centres = np.array([r.center for r in rects])  # (N, 2)
     angles = np.array([r.angle for r in rects])
     half_opening = np.array([r.opening / 2 for r in rects])
@@ -86,8 +83,21 @@ def grasp_poses(
     closing = pts[:, 2] - pts[:, 1]
     yaw = np.arctan2(closing[:, 1], closing[:, 0])
     yaw = np.where(yaw <= -np.pi / 2, yaw + np.pi, np.where(yaw > np.pi / 2, yaw - np.pi, yaw))
-    position = pts[:, 0] - np.outer(approach_depth, [0.0, 0.0, 1.0])
-    opening = np.linalg.norm(closing[:, :2], axis=1)
+    return pts[:, 0], yaw, np.linalg.norm(closing[:, :2], axis=1)
+
+
+def grasp_poses(
+    rects: list[GraspRect],
+    top_depth: FloatArray,
+    approach_depth: FloatArray,
+    object_height: FloatArray,
+    T_world_camera: FloatArray,
+    K: CameraIntrinsics,
+) -> list[GraspPose]:
+    """Vertical world grasps from image grasps (:func:`rect_world`): the TCP goes
+    ``approach_depth`` (N,) [m] below each centre along world -z. Scores are the rects' own."""
+    top, yaw, opening = rect_world(rects, top_depth, T_world_camera, K)
+    position = top - np.outer(approach_depth, [0.0, 0.0, 1.0])
     return [
         GraspPose(p, w, o, a, h, r.score, r)
         for p, w, o, a, h, r in zip(

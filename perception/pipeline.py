@@ -17,12 +17,13 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import Field
 
-from core import RGBDFrame
+from core import BinParams, RGBDFrame
+from core.gripper import HandModel
 from core.params import StrictParams
 from perception.background import BackgroundError, BackgroundModel, BackgroundParams
 from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
-from perception.geometry import grasp_poses
-from perception.gripper import GripperGeometry
+from perception.gripper import GraspParams, GripperGeometry
+from perception.hand_fit import BinBounds, HandFit
 from perception.regions import find_regions
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut, foreground_box
@@ -36,7 +37,7 @@ class PerceptionParams(StrictParams):
     background: BackgroundParams = BackgroundParams()
     segmentation: SegmentationParams = SegmentationParams()
     candidates: CandidateParams = CandidateParams()
-    gripper: GripperGeometry = GripperGeometry()
+    grasp: GraspParams = GraspParams()
     scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = Field(
         "cnn", description="cnn: seed 000's network (shipped weights); heuristic: the thesis's score"
     )
@@ -79,13 +80,25 @@ def _near_failed(pose: GraspPose, avoid: Sequence[GraspPose], radius: float, ang
 
 
 class GraspDetector:
-    """Runs the pipeline on frames against one background model."""
+    """Runs the pipeline on frames against one background model, for one cell's hand and bin.
+
+    ``hand`` is the gripper model the planner checks with too; ``pick_bin`` (the layout's) gives
+    validation the walls and floor in 3-D; without it only depth bounds the hand.
+    """
 
     def __init__(
-        self, params: PerceptionParams, background: BackgroundModel, scorer: GraspScorer | None = None
+        self,
+        params: PerceptionParams,
+        background: BackgroundModel,
+        hand: HandModel,
+        pick_bin: BinParams | None = None,
+        scorer: GraspScorer | None = None,
     ) -> None:
         self.params = params
         self.background = background
+        self.hand = hand
+        self.gripper = GripperGeometry.of(hand, params.grasp)
+        self.fit = HandFit(hand, params.grasp, BinBounds.of(pick_bin) if pick_bin is not None else None)
         self.scorer = scorer or make_scorer(params)
         self.roi: npt.NDArray[np.bool_] | None = None  # (H, W): only here can objects be (the pick bin)
 
@@ -129,11 +142,13 @@ class GraspDetector:
             return Detection([], [], [], reason, timings)
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
-        gripper, candidates = self.params.gripper, self.params.candidates
+        gripper, candidates = self.gripper, self.params.candidates
         rects = frame_candidates(regions, labels, gripper, fx, candidates)
         lap("candidates")
         min_valid = self.params.min_valid_fraction
-        valid, rejected = validate(rects, by_label, depth, fx, gripper, min_valid)
+        # With the bin known in 3-D, depth that reads the empty bin is left to the 3-D check.
+        static = self.background.depth if self.fit.bin is not None else None
+        valid, rejected = validate(rects, by_label, frame, gripper, self.fit, min_valid, static)
         lap("validation")
         # Second pass: a region left without a valid grasp (a rectangle whose MIP grasp met a wall,
         # an object squeezed between neighbours) gets the line generators again, denser and with
@@ -145,7 +160,7 @@ class GraspDetector:
         hard = hard[: candidates.second_pass_regions]
         if hard and candidates.second_pass_density > 1.0:
             more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
-            ok, no = validate(more, by_label, depth, fx, gripper, min_valid)
+            ok, no = validate(more, by_label, frame, gripper, self.fit, min_valid, static)
             valid, rejected = valid + ok, rejected + no
             rects = rects + more
         lap("second_pass")
@@ -153,21 +168,34 @@ class GraspDetector:
             reason = "no candidate grasps" if not rects else "no candidate passed validation"
             return Detection([], rejected, regions, reason, timings)
         scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
+        grasp = self.params.grasp
+        if grasp.max_tilt_deg > 0.0:  # vertical preferred: a tilted grasp loses score with its tilt
+            tilt = np.abs(np.array([v.tilt for v in valid]))
+            scores = scores - grasp.tilt_penalty * tilt / np.deg2rad(grasp.max_tilt_deg)
         order = rank_order(np.array([v.region.height for v in valid]), scores)
         lap("scoring")
-        ranked = [valid[i] for i in order]
-        rects = [
-            GraspRect(r.center, r.angle, r.opening, r.finger_width, r.source, r.region, score)
-            for r, score in zip((v.rect for v in ranked), scores[order].tolist(), strict=True)
+        poses = [
+            GraspPose(
+                v.position,
+                v.yaw,
+                v.opening_m,
+                v.approach_depth_m,
+                v.region.height,
+                score,
+                GraspRect(
+                    v.rect.center,
+                    v.rect.angle,
+                    v.rect.opening,
+                    v.rect.finger_width,
+                    v.rect.source,
+                    v.rect.region,
+                    score,
+                ),
+                v.tilt,
+                v.kind,
+            )
+            for v, score in zip((valid[i] for i in order), scores[order].tolist(), strict=True)
         ]
-        poses = grasp_poses(
-            rects,
-            np.array([v.region.top_depth for v in ranked]),
-            np.array([v.approach_depth_m for v in ranked]),
-            np.array([v.region.height for v in ranked]),
-            frame.T_world_camera,
-            frame.intrinsics,
-        )
         angle = np.deg2rad(self.params.avoid_angle_deg)
         grasps: list[GraspPose] = []
         for pose in poses:

@@ -23,6 +23,8 @@ def grasp_json(pose: GraspPose) -> dict[str, Any]:
     return {
         "position_m": [round(float(v), 5) for v in pose.position],
         "yaw_rad": round(pose.yaw, 4),
+        "tilt_rad": round(pose.tilt, 4),
+        "kind": pose.kind.value,
         "opening_m": round(pose.opening, 5),
         "approach_depth_m": round(pose.approach_depth, 5),
         "object_height_m": round(pose.object_height, 5),

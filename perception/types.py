@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from core.gripper import grasp_frame
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -21,6 +23,17 @@ class Reject(enum.Enum):
     OUT_OF_IMAGE = "out_of_image"  # a finger footprint leaves the image
     NO_DEPTH_AT_OBJECT = "no_depth_at_object"  # no valid depth on the object near the centre
     AVOIDED = "avoided"  # too close to a grasp that already failed
+    BIN_WALL = "bin_wall"  # the hand model meets the bin's wall, at every tilt searched
+    HAND_COLLISION = "hand_collision"  # palm or finger bodies would enter a surface seen in depth
+    PLANNER = "planner"  # valid, but the planner refused it (detail: why); counted per reason
+
+
+class GraspKind(enum.StrEnum):
+    """How the hand meets the object."""
+
+    NORMAL = "normal"  # vertical approach, both fingers beside the object
+    TILTED = "tilted"  # approach tilted about the closing axis, away from a wall or neighbour
+    FLUSH = "flush"  # against a wall: one finger on the free side, the other along the wall
 
 
 @dataclass(frozen=True)
@@ -88,16 +101,19 @@ class GraspRect:
 
 @dataclass(frozen=True)
 class GraspPose:
-    """A top-down grasp in the world.
+    """A grasp in the world: vertical, or tilted about its closing axis.
 
     Attributes:
         position: (3,) TCP position at closing [m], world frame.
         yaw: Rotation of the closing direction about world z [rad], in (-pi/2, pi/2].
         opening: Finger opening to approach with [m].
-        approach_depth: How far below the object's top the fingertips close [m].
+        approach_depth: How far below the object's top the TCP closes [m].
         object_height: Height of the object's top above the bin floor [m].
         score: Ranking score.
         rect: The image grasp it came from.
+        tilt: Rotation of the approach about the closing axis [rad] (0 vertical); the pose is
+            :func:`core.gripper.grasp_frame` (position, yaw, tilt).
+        kind: normal, tilted or flush.
     """
 
     position: FloatArray
@@ -107,6 +123,12 @@ class GraspPose:
     object_height: float
     score: float
     rect: GraspRect
+    tilt: float = 0.0
+    kind: GraspKind = GraspKind.NORMAL
+
+    def tcp_pose(self) -> FloatArray:
+        """(4, 4) the TCP's world pose at closing."""
+        return grasp_frame(self.position, self.yaw, self.tilt)
 
 
 @dataclass(frozen=True)

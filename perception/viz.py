@@ -1,7 +1,8 @@
 """Annotated detection images like the papers' figures.
 
-Regions in green with their height, validated grasps in blue, rejected candidates in red with
-their reason codes, the chosen grasp thick in yellow.
+Regions in green with their height, validated grasps in blue (tilted ones in orange with an
+arrow where the palm leans, flush ones in cyan), rejected candidates in red with their reason
+codes, the chosen grasp thick in yellow (with its arrow when tilted).
 """
 
 from __future__ import annotations
@@ -13,9 +14,13 @@ import numpy as np
 import numpy.typing as npt
 
 from core import RGBDFrame
-from perception.types import Detection, GraspRect
+from perception.geometry import project
+from perception.types import Detection, GraspKind, GraspPose, GraspRect
 
 GREEN, BLUE, RED, YELLOW, WHITE = (60, 200, 60), (255, 140, 0), (40, 40, 230), (0, 230, 255), (255, 255, 255)
+ORANGE, CYAN = (0, 140, 255), (230, 230, 0)
+KIND_COLOUR = {GraspKind.NORMAL: BLUE, GraspKind.TILTED: ORANGE, GraspKind.FLUSH: CYAN}
+LEAN_ARROW_M = 0.04  # the arrow of a tilted grasp: where its palm centre is, this far up the approach [m]
 SHORT = {
     "nan_depth": "NaN",
     "collision": "COL",
@@ -24,6 +29,9 @@ SHORT = {
     "out_of_image": "OUT",
     "no_depth_at_object": "NOD",
     "avoided": "AVD",
+    "bin_wall": "WALL",
+    "hand_collision": "HAND",
+    "planner": "PLAN",
 }
 
 
@@ -39,6 +47,18 @@ def _draw_rect(
         cv2.line(img, tuple(pts[0]), tuple(pts[1]), colour, thickness + 1, cv2.LINE_AA)
     cv2.line(img, tuple(a.astype(int)), tuple(b.astype(int)), colour, thickness, cv2.LINE_AA)
     cv2.circle(img, tuple(c.astype(int)), thickness + 1, colour, -1, cv2.LINE_AA)
+
+
+def _draw_lean(
+    img: npt.NDArray[np.uint8], frame: RGBDFrame, pose: GraspPose, colour: tuple[int, int, int], scale: int
+) -> None:
+    """An arrow from a tilted grasp's TCP to the point ``LEAN_ARROW_M`` back up its approach."""
+    T = pose.tcp_pose()
+    ends = np.stack([T[:3, 3], T[:3, 3] - LEAN_ARROW_M * T[:3, 2]])
+    T_cw = np.linalg.inv(frame.T_world_camera)
+    uv = project(ends @ T_cw[:3, :3].T + T_cw[:3, 3], frame.intrinsics) * scale
+    a, b = (tuple(int(x) for x in np.rint(p)) for p in uv)
+    cv2.arrowedLine(img, a, b, colour, 2, cv2.LINE_AA, tipLength=0.3)
 
 
 def annotate(frame: RGBDFrame, detection: Detection, scale: int = 2) -> npt.NDArray[np.uint8]:
@@ -74,12 +94,19 @@ def annotate(frame: RGBDFrame, detection: Detection, scale: int = 2) -> npt.NDAr
     for rej in detection.rejected:
         _draw_rect(img, scaled(rej.rect), RED, 1)
     for pose in detection.grasps[1:]:
-        _draw_rect(img, scaled(pose.rect), BLUE, 1)
+        _draw_rect(img, scaled(pose.rect), KIND_COLOUR[pose.kind], 1)
+        if pose.kind != GraspKind.NORMAL:
+            _draw_lean(img, frame, pose, KIND_COLOUR[pose.kind], scale)
     if detection.grasps:
-        _draw_rect(img, scaled(detection.grasps[0].rect), YELLOW, 3)
+        best = detection.grasps[0]
+        _draw_rect(img, scaled(best.rect), YELLOW, 3)
+        if best.kind != GraspKind.NORMAL:
+            _draw_lean(img, frame, best, YELLOW, scale)
     counts = Counter(SHORT[r.reason.value] for r in detection.rejected)
+    kinds = Counter(g.kind.value for g in detection.grasps)
     lines = [
         f"{len(detection.regions)} regions, {len(detection.grasps)} valid grasps (blue, best yellow)",
+        "kinds: " + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())) + " (tilted orange, flush cyan)",
         "rejected (red): " + (", ".join(f"{k} {n}" for k, n in sorted(counts.items())) or "none"),
     ]
     if detection.reason:

@@ -20,8 +20,10 @@ from cell.controller_params import ControllerParams
 from cell.events import EventStream
 from cell.executive.health import frame_problem
 from cell.executive.steps import joint_move_to
+from cell.hand import hand_model
 from cell.hardware import CellDrivers
 from core import CellError, CellLayout, DriverError, ExecutionOutcome, FloatArray, RGBDFrame
+from core.gripper import HandModel
 from drivers.base import Arm, Camera, Gripper, World
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
@@ -37,6 +39,13 @@ log = logging.getLogger(__name__)
 HOLD_MARGIN_M = 0.003
 # Release height above the place bin's floor [m] (the plan adds its place height above this).
 PLACE_ABOVE_FLOOR_M = 0.04
+
+
+def place_position(layout: CellLayout) -> FloatArray:
+    """Where the TCP releases an object in ``layout``'s place bin, before the plan's place
+    height [m], world."""
+    b = layout.place_bin
+    return np.array([*b.center, b.floor_thickness + PLACE_ABOVE_FLOOR_M])
 
 
 @dataclass
@@ -58,6 +67,7 @@ class Rig:
     camera: Camera
     world: World | None
     kin: ArmKinematics
+    hand: HandModel  # the one gripper model: perception validates with it, the planner checks with it
     collision: CellCollisionModel
     layout: CellLayout
     perception: PerceptionParams
@@ -88,7 +98,8 @@ class Rig:
         if drivers.arm is None or drivers.gripper is None:
             raise CellError(f"{cell_id}: a controller needs an arm and a gripper")
         kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
-        collision = CellCollisionModel(kin, layout_boxes(layout))
+        hand = hand_model(kin.spec.gripper, perception, motion)
+        collision = CellCollisionModel(kin, layout_boxes(layout), hand)
         return cls(
             cell_id,
             drivers.arm,
@@ -96,6 +107,7 @@ class Rig:
             drivers.camera,
             drivers.world,
             kin,
+            hand,
             collision,
             layout,
             perception,
@@ -146,8 +158,7 @@ class Rig:
     @property
     def place_position(self) -> FloatArray:
         """Where the TCP releases an object, before the plan's place height [m], world."""
-        b = self.layout.place_bin
-        return np.array([*b.center, b.floor_thickness + PLACE_ABOVE_FLOOR_M])
+        return place_position(self.layout)
 
     async def holding(self) -> bool:
         """Do the fingers stand open on something (from the gripper's width alone)?"""

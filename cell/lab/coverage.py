@@ -1,9 +1,12 @@
-"""Grasp coverage of seeded sim piles: the share of visible objects that get a validated grasp.
+"""Grasp coverage of seeded sim piles: the share of visible objects that get a grasp the cell
+could execute.
 
 An object counts as covered when one of the frame's validated grasps has its centre on the
-object and both finger faces off it (the opening spans it). The sim camera's segmentation image
-(ground truth) scores what perception returned; it never feeds perception. ``cell coverage``
-and ``tests/perception/test_sim_piles.py`` run this.
+object and both finger faces off it (the opening spans it) and the planner accepts it: a whole
+pick planned from the observe pose, reach, limits and the cell's collision model with the same
+gripper model that validated it. The sim camera's segmentation image (ground truth) scores what
+perception returned; it never feeds perception. ``cell coverage`` and
+``tests/perception/test_sim_piles.py`` run this.
 """
 
 from __future__ import annotations
@@ -16,17 +19,27 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from cell.config import CellConfig
+from cell.executive.rig import place_position
+from cell.executive.skills.plan import PLANNER_REJECTION
+from cell.hand import config_hand, config_robot
 from core import CameraIntrinsics
 from core.errors import DriverError
 from drivers.sim.camera import SimKinectCamera
 from drivers.sim.scene import generate_scene
 from drivers.sim.world import SimWorld
+from motion.collision import CellCollisionModel, layout_boxes
+from motion.errors import MotionError
+from motion.kinematics import ArmKinematics
+from motion.plan import plan_pick
+from motion.robots import robot_spec
 from perception.background import make_background
 from perception.geometry import project
-from perception.pipeline import GraspDetector, PerceptionParams
+from perception.pipeline import GraspDetector
 from perception.types import GraspPose
 
 MIN_VISIBLE_PX = 150  # an object mostly hidden under others is not expected to be graspable yet
+PLAN_TRIES = 20  # grasps on one object planned before it counts as missed (the controller's grasp_tries)
 
 
 @dataclass(frozen=True)
@@ -36,8 +49,9 @@ class ObjectCoverage:
     Attributes:
         seed: Scene seed. name: The object's spec name.
         visible_px: Its pixels in the segmentation image.
-        covered: A validated grasp lies on it and spans it.
-        rejected: Rejection reasons of the candidates centred on it, with counts.
+        covered: A validated grasp lies on it, spans it, and the planner accepts it.
+        rejected: Rejection reasons of the candidates centred on it, with counts; grasps on it
+            the planner refused count as ``planner_<kind>``.
     """
 
     seed: int
@@ -72,10 +86,38 @@ def on_object(
     return not any(0 <= fu < w and 0 <= fv < h and seg[fv, fu] == body for fu, fv in faces)
 
 
+class PickPlanner:
+    """Plans whole picks of a config's arm from its observe pose, as the controller would."""
+
+    def __init__(self, config: CellConfig, T_world_base: npt.NDArray[np.float64]) -> None:
+        hand = config_hand(config)
+        self.kin = ArmKinematics(robot_spec(config_robot(config)), T_world_base)
+        self.collision = CellCollisionModel(self.kin, layout_boxes(config.layout), hand)
+        self.place = place_position(config.layout)
+        self.params = config.motion
+
+    def refusal(self, grasp: GraspPose) -> str:
+        """ "" when the planner accepts ``grasp``, else its failure kind."""
+        try:
+            plan_pick(
+                self.kin,
+                self.collision,
+                np.array(self.kin.spec.observe),
+                grasp.tcp_pose(),
+                grasp.opening,
+                self.place,
+                self.params,
+            )
+        except MotionError as exc:
+            return exc.kind.value
+        return ""
+
+
 async def pile_coverage(
     world: SimWorld,
     camera: SimKinectCamera,
-    params: PerceptionParams,
+    config: CellConfig,
+    planner: PickPlanner,
     seeds: Iterable[int],
     objects: int = 8,
 ) -> list[ObjectCoverage]:
@@ -85,10 +127,10 @@ async def pile_coverage(
     not depend on which scenes ran before it. Ranking does not change coverage, so the cheap
     heuristic scorer stands in for the configured one.
     """
-    params = params.model_copy(update={"scorer": "heuristic"})
+    params = config.perception.model_copy(update={"scorer": "heuristic"})
     world.rebuild()
     background = make_background([await camera.capture() for _ in range(3)], params.background)
-    detector = GraspDetector(params, background)
+    detector = GraspDetector(params, background, config_hand(config), config.layout.pick_bin)
     rows: list[ObjectCoverage] = []
     for seed in seeds:
         camera.reseed(seed)
@@ -108,9 +150,20 @@ async def pile_coverage(
             visible = int(np.count_nonzero(seg == obj.body_id))
             if visible < MIN_VISIBLE_PX:
                 continue
-            covered = any(on_object(centre, faces, seg, obj.body_id) for centre, faces in pixels)
             on_it = [r for r, body in zip(result.rejected, centre_ids, strict=True) if body == obj.body_id]
             reasons = Counter(r.reason.value for r in on_it)
+            spanning = [
+                g
+                for g, (centre, faces) in zip(result.grasps, pixels, strict=True)
+                if on_object(centre, faces, seg, obj.body_id)
+            ]
+            covered = False
+            for grasp in spanning[:PLAN_TRIES]:
+                refusal = planner.refusal(grasp)
+                if not refusal:
+                    covered = True
+                    break
+                reasons[PLANNER_REJECTION + refusal] += 1
             rows.append(ObjectCoverage(seed, obj.spec.name, visible, covered, dict(reasons)))
     return rows
 

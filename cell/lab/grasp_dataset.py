@@ -29,11 +29,12 @@ from typing import Any
 import numpy as np
 
 from cell.lab.grasp_trial import HandTrials
+from core import BinParams
+from core.gripper import HandModel
 from drivers.sim.camera import SimKinectCamera
 from drivers.sim.object_set import ObjectEntry
 from drivers.sim.scene import generate_scene
 from drivers.sim.world import SimWorld
-from motion.robots import GripperSpec
 from perception.background import make_background
 from perception.candidates import GENERATORS
 from perception.features import grasp_patches
@@ -93,8 +94,9 @@ def balanced(sources: list[str], limit: int) -> list[int]:
 async def generate(
     world: SimWorld,
     camera: SimKinectCamera,
-    gripper: GripperSpec,
+    hand: HandModel,
     perception: PerceptionParams,
+    pick_bin: BinParams,
     config: DatasetConfig,
     out: Path,
     progress: Callable[[str, int, int], None] | None = None,
@@ -102,8 +104,8 @@ async def generate(
     """Run every split's scenes and trials; write the dataset; return its summary."""
     world.rebuild()
     background = make_background([await camera.capture() for _ in range(3)], perception.background)
-    detector = GraspDetector(perception, background)
-    trials = HandTrials(world, gripper, config.grip_force_n)
+    detector = GraspDetector(perception, background, hand, pick_bin)
+    trials = HandTrials(world, hand.spec, config.grip_force_n)
     base_scene = world.params.scene
     summary: dict[str, Any] = {
         "format": "pickcell-grasp-dataset",

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from core.gripper import GripperSpec
 from core.transforms import R_from_rpy, quat_xyzw_from_R
 from drivers.sim.bullet import p
 from drivers.sim.gripper import finger_joints
 from drivers.sim.world import SimWorld
-from motion.robots import GripperSpec
 from motion.urdf import compose_hand_urdf
 from perception.types import GraspPose
 

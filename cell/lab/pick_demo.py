@@ -13,6 +13,7 @@ import numpy as np
 
 from cell.executive.steps import run_plan
 from cell.lab.scenario import object_locations
+from core.gripper import HandModel, grasp_frame
 from core.layout import CellLayout
 from core.transforms import R_from_rpy, quat_xyzw_from_R
 from drivers.base import Gripper
@@ -67,7 +68,8 @@ class PickDemo:
         self.world, self.arm, self.gripper = world, arm, gripper
         self.layout, self.plan_params, self.force_n = layout, plan_params, force_n
         self.kin = ArmKinematics(arm.spec, arm.T_world_base)
-        self.collision = CellCollisionModel(self.kin, layout_boxes(layout))
+        self.hand = HandModel(arm.spec.gripper, approach_m=plan_params.pregrasp_height_m)
+        self.collision = CellCollisionModel(self.kin, layout_boxes(layout), self.hand)
 
     def place_box(self, x: float, y: float, yaw: float) -> None:
         """Rebuild the world and set a 5 cm box on the pick bin's floor."""
@@ -87,8 +89,7 @@ class PickDemo:
             self.kin,
             self.collision,
             q,
-            np.array([x, y, top - 0.02]),
-            yaw,
+            grasp_frame(np.array([x, y, top - 0.02]), yaw),
             BOX_SIZE_M + 0.02,
             np.array([place.center[0], place.center[1], 0.05]),
             self.plan_params,

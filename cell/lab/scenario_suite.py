@@ -1,9 +1,9 @@
 """Scenario suites: a YAML file that declares scenes, objects, camera perturbations and seeds.
 
 A suite is applied on top of a robot's sim config (``robots:``), so one suite runs unchanged on
-every robot: its ``scene`` keys override the config's ``world.scene`` (the robot's own gripper
-width stays), its ``object_set`` replaces the built-in object classes, and its ``camera`` keys
-override the camera's ``noise`` and ``calibration_error``. Relative paths (robot configs, the
+every robot: its ``scene`` keys override the config's ``world.scene`` (the robot's own object
+widths, from its gripper, stay), its ``object_set`` replaces the built-in object classes, and its
+``camera`` keys override the camera's ``noise`` and ``calibration_error``. Relative paths (robot configs, the
 user's own URDF and mesh files) are taken from the suite file's folder.
 
 Every mistake is a :class:`ConfigError` naming the suite file, the key and the reason.

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from cell.config import CellConfig, load_config
+from cell.hand import config_hand
 from cell.hardware import build_drivers, connected
 from core.errors import ConfigError
 
@@ -98,7 +99,10 @@ def cmd_detect(args: argparse.Namespace) -> int:
         async with connected(drivers):
             drivers.camera.reseed(args.seed)
             detector = GraspDetector(
-                config.perception, await _empty_bin_background(world, drivers.camera, config)
+                config.perception,
+                await _empty_bin_background(world, drivers.camera, config),
+                config_hand(config),
+                config.layout.pick_bin,
             )
             generate_scene(world, args.seed, count=args.objects)
             frame = await drivers.camera.capture()
@@ -118,7 +122,7 @@ def cmd_detect(args: argparse.Namespace) -> int:
 
 def cmd_coverage(args: argparse.Namespace) -> int:
     """Share of visible objects of seeded piles that get a validated grasp on them (sim truth)."""
-    from cell.lab.coverage import coverage_summary, pile_coverage
+    from cell.lab.coverage import PickPlanner, coverage_summary, pile_coverage
 
     config = load_config(args.config)
     drivers, world = _sim_parts(config)
@@ -130,7 +134,8 @@ def cmd_coverage(args: argparse.Namespace) -> int:
 
     async def run() -> list[Any]:
         async with connected(drivers):
-            return await pile_coverage(world, drivers.camera, config.perception, seeds, args.objects)
+            planner = PickPlanner(config, drivers.arm.model.T_world_base)
+            return await pile_coverage(world, drivers.camera, config, planner, seeds, args.objects)
 
     rows = asyncio.run(run())
     summary = {"config": str(config.path), "seeds": [seeds.start, seeds.stop], **coverage_summary(rows)}
@@ -184,7 +189,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
     from cell.lab.grasp_dataset import DatasetConfig, generate
-    from motion.robots import robot_spec
 
     config = load_config(args.config)
     drivers, world = _sim_parts(config)
@@ -194,8 +198,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         grip_force_n=config.controller.grip_force_n,
         seed=args.seed,
     )
-    arm = config.drivers.get("arm")
-    gripper = robot_spec(getattr(arm.params, "robot", "ur5") if arm else "ur5").gripper
+    hand = config_hand(config)
 
     async def run() -> dict[str, Any]:
         await world.setup()
@@ -206,8 +209,9 @@ def cmd_dataset(args: argparse.Namespace) -> int:
                 return await generate(
                     world,
                     drivers.camera,
-                    gripper,
+                    hand,
                     config.perception,
+                    config.layout.pick_bin,
                     dataset,
                     Path(args.out),
                     lambda split, done, total: bar.update(tasks[split], completed=done),
@@ -231,6 +235,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
     from drivers.sim import generate_scene
     from drivers.sim.scene import SceneKind
     from perception.bench import bench_perception
+    from perception.pipeline import GraspDetector
 
     cv2.setNumThreads(1)  # the target is one core; NumPy here runs single-threaded
     config = load_config(args.config)
@@ -258,7 +263,11 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         "scorer": params.scorer,
         "threads": "1 (NumPy/OpenCV/torch calls on the calling thread)",
         "allocator": "glibc defaults" if args.default_allocator else "keeps freed memory (cell/allocator.py)",
-        **bench_perception(by_count, params, background, args.repeats),
+        **bench_perception(
+            by_count,
+            GraspDetector(params, background, config_hand(config), config.layout.pick_bin),
+            args.repeats,
+        ),
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
@@ -302,7 +311,10 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from motion.ik import solve_top_down
+    from core.gripper import grasp_frame
+    from motion.errors import MotionError
+    from motion.ik import solve_grasp, solve_top_down
+    from motion.plan import plan_pick
     from motion.trajectory import joint_move
 
     rows = {}
@@ -333,10 +345,41 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
                     t0 = time.perf_counter()
                     joint_move(np.array(spec.observe), q, spec.limits, spec.arm_joints, 1 / 120, 0.5)
                     traj_ms.append(1000 * (time.perf_counter() - t0))
+                # Tilted grasps (up to the perception default's 25 degrees) over the whole bin floor:
+                # IK of the grasp plus the joint trajectory to it, and the whole checked plan.
+                tilted_ms, plan_ms, refused = [], [], 0
+                place = np.array(
+                    [*config.layout.place_bin.center, config.layout.place_bin.floor_thickness + 0.04]
+                )
+                for _ in range(args.repeats):
+                    x, y = np.asarray(b.center) + rng.uniform(-0.3, 0.3, 2) * np.asarray(b.inner_size)
+                    T = grasp_frame(
+                        np.array([x, y, b.floor_thickness + 0.03]),
+                        float(rng.uniform(-1.5, 1.5)),
+                        float(np.deg2rad(rng.uniform(-25.0, 25.0))),
+                    )
+                    t0 = time.perf_counter()
+                    try:
+                        q, _ = solve_grasp(kin, T, np.array(spec.observe), [np.array(spec.home)])
+                        joint_move(np.array(spec.observe), q, spec.limits, spec.arm_joints, 1 / 120, 0.5)
+                        tilted_ms.append(1000 * (time.perf_counter() - t0))
+                        t0 = time.perf_counter()
+                        plan_pick(kin, demo.collision, np.array(spec.observe), T, 0.05, place, config.motion)
+                        plan_ms.append(1000 * (time.perf_counter() - t0))
+                    except MotionError:
+                        refused += 1
                 cycle = await demo.pick(b.center[0], b.center[1], 0.3)
                 return {
                     "ik_ms_p50": round(statistics.median(ik_ms), 2),
                     "trajectory_ms_p50": round(statistics.median(traj_ms), 3),
+                    "tilted": {
+                        "grasps": args.repeats,
+                        "refused": refused,
+                        "ik_plus_trajectory_ms_p50": round(statistics.median(tilted_ms), 2)
+                        if tilted_ms
+                        else None,
+                        "plan_pick_ms_p50": round(statistics.median(plan_ms), 1) if plan_ms else None,
+                    },
                     "plan_ms": round(1000 * cycle.plan_wall_s, 1),
                     "pick_cycle_sim_s": round(sum(s for _, s in cycle.phases), 2),
                     "picks_per_hour_motion_only": round(3600 / sum(s for _, s in cycle.phases)),

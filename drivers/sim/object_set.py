@@ -12,7 +12,10 @@ Entry kinds:
 - ``urdf`` and ``mesh``: the user's own URDF or mesh file (OBJ, STL), same rescaling; a relative
   ``path`` is taken from the file that declares it (the suite loader resolves it).
 
-Every drawn object keeps one horizontal width the gripper can span (``max_grasp_width``).
+Every drawn object is one the gripper can hold: its graspable width (box short side and height,
+cylinder and sphere diameter, a mesh's middle extent) lies in the scene's ``grasp_width_m``; an
+entry's size range is clipped into it (the gripper's bounds come first, so the longest side of a
+box, for one, grows to the narrowest width where its range starts below it).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import pybullet_data
 from pydantic import Field, model_validator
 
 from core.params import StrictParams
-from drivers.sim.objects import ObjectClass, ObjectSpec, random_colour
+from drivers.sim.objects import ExtentsOf, ObjectClass, ObjectSpec, Widths, draw_asset, random_colour, within
 
 EntryKind = Literal["box", "cylinder", "sphere", "pybullet_data", "urdf", "mesh"]
 DEFAULT_CLASS: dict[str, ObjectClass] = {
@@ -97,29 +100,45 @@ class ObjectEntry(StrictParams):
 
 
 def draw_object(
-    rng: np.random.Generator, entries: tuple[ObjectEntry, ...], index: int, max_grasp_width: float
+    rng: np.random.Generator,
+    entries: tuple[ObjectEntry, ...],
+    index: int,
+    widths: Widths,
+    extents_of: ExtentsOf,
 ) -> ObjectSpec:
-    """One object from the set: entry by weight, then its size and colour."""
+    """One object from the set: entry by weight, then its size and colour.
+
+    Args:
+        widths: (narrowest, widest) graspable width [m] (:func:`drivers.sim.objects.holdable_widths`).
+        extents_of: A mesh's extents at scale 1 (the world measures them).
+
+    Raises:
+        DriverError: No asset of a mesh entry can be held within its ``size_m``.
+    """
     weights = np.array([e.weight for e in entries])
     entry = entries[int(rng.choice(len(entries), p=weights / weights.sum()))]
-    lo, hi = entry.size_m
-    grip = 0.85 * max_grasp_width
+    w_lo, grip = widths
+    lo, hi = max(entry.size_m[0], w_lo), max(entry.size_m[1], w_lo)  # the longest spans the fingers
     colour = entry.rgba or random_colour(rng)
     cls = entry.shape_class
     if entry.kind == "box":
         long_side = rng.uniform(lo, hi)
-        short_side = rng.uniform(min(lo, grip) * 0.7, min(grip, long_side))
-        height = rng.uniform(*entry.height_m)
+        short_side = rng.uniform(max(min(lo, grip) * 0.7, w_lo), min(grip, long_side))
+        h_lo, h_hi = entry.height_m
+        # On its side it is grasped across its height: that too lies within the widths.
+        height = rng.uniform(max(min(h_lo, grip), w_lo), max(min(h_hi, grip), w_lo))
         return ObjectSpec(f"box_{index}", cls, "box", (long_side, short_side, height), "", colour)
     if entry.kind == "sphere":
-        radius = rng.uniform(lo, min(hi, grip)) / 2
+        radius = rng.uniform(*within(lo, hi, widths)) / 2
         return ObjectSpec(f"sphere_{index}", cls, "sphere", (radius, 0.0, 0.0), "", colour)
     if entry.kind == "cylinder":
-        radius = rng.uniform(0.35 * min(lo, grip), 0.5 * grip)
+        radius = rng.uniform(max(0.35 * min(lo, grip), 0.5 * w_lo), 0.5 * grip)
         length = rng.uniform(max(lo, 2.2 * radius), max(hi, 2.2 * radius))
         return ObjectSpec(f"cylinder_{index}", cls, "cylinder", (radius, length, 0.0), "", colour)
     assets = entry.assets()
-    asset = assets[int(rng.integers(len(assets)))]
     shape = "mesh" if entry.kind == "mesh" else "urdf"
+    asset = draw_asset(
+        rng, lambda: assets[int(rng.integers(len(assets)))], shape, (lo, hi), widths, extents_of
+    )
     stem = Path(asset).stem
-    return ObjectSpec(f"{stem}_{index}", cls, shape, (rng.uniform(lo, hi), grip, 0.0), asset, colour)
+    return ObjectSpec(f"{stem}_{index}", cls, shape, (rng.uniform(lo, hi), grip, w_lo), asset, colour)

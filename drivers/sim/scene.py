@@ -56,14 +56,23 @@ def _drop_point(world: SimWorld, rng: np.random.Generator, height: float) -> np.
     return np.array([xy[0], xy[1], b.floor_z + height])
 
 
-def _sample_specs(rng: np.random.Generator, scene: SceneParams, count: int) -> list[ObjectSpec]:
+def _sample_specs(
+    world: SimWorld, rng: np.random.Generator, scene: SceneParams, count: int
+) -> list[ObjectSpec]:
+    widths = scene.grasp_width_m
+    if widths is None:
+        raise DriverError(
+            world.name,
+            "the scene's objects need grasp widths: a config whose arm names its robot fills "
+            "world.scene.grasp_width_m from that robot's gripper, or set it",
+        )
+    extents = world.mesh_extents
     if scene.object_set:
-        return [draw_object(rng, scene.object_set, i, scene.max_grasp_width) for i in range(count)]
+        return [draw_object(rng, scene.object_set, i, widths, extents) for i in range(count)]
     classes = scene.classes
     picks = rng.integers(len(classes), size=count)
     return [
-        sample_object(rng, classes[int(k)], i, scene.max_grasp_width, scene.size_range)
-        for i, k in enumerate(picks)
+        sample_object(rng, classes[int(k)], i, widths, scene.size_range, extents) for i, k in enumerate(picks)
     ]
 
 
@@ -136,7 +145,8 @@ def generate_scene(
         count: Overrides the config's object count (``single`` always spawns one).
 
     Raises:
-        DriverError: A packed scene does not fit the bin.
+        DriverError: A packed scene does not fit the bin; the scene has no grasp widths (a world
+            without a config's arm) or a mesh entry none of whose assets the gripper can hold.
     """
     scene = world.params.scene
     kind = kind or scene.kind
@@ -149,7 +159,7 @@ def generate_scene(
             yaw = rng.uniform(-0.05, 0.05)
             world.spawn(spec, xyz, quat_xyzw_from_R(R_from_rpy((0.0, 0.0, yaw))))
     else:
-        specs = _sample_specs(rng, scene, count)
+        specs = _sample_specs(world, rng, scene, count)
         for i, spec in enumerate(specs):
             height = (0.03 if kind == "single" else scene.drop_height) + 0.05 * i
             world.spawn(spec, _drop_point(world, rng, height), _random_quat(rng))

@@ -16,9 +16,10 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 import pybullet_data
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from core.errors import ConfigError, DriverError
+from core.gripper import GripperSpec
 from core.layout import BinParams, CellLayout
 from core.params import StrictParams
 from drivers.base import World
@@ -26,7 +27,7 @@ from drivers.registry import DriverContext
 from drivers.sim.bullet import p
 from drivers.sim.ground_truth import GroundTruth
 from drivers.sim.object_set import ObjectEntry
-from drivers.sim.objects import OBJECT_CLASSES, ObjectClass, ObjectSpec
+from drivers.sim.objects import OBJECT_CLASSES, ObjectClass, ObjectSpec, holdable_widths, mesh_scale
 
 log = logging.getLogger(__name__)
 
@@ -39,8 +40,11 @@ class SceneParams(StrictParams):
     kind: Literal["single", "pile", "packed"] = "pile"
     objects: int = Field(8, ge=1, le=200)
     classes: tuple[ObjectClass, ...] = OBJECT_CLASSES
-    max_grasp_width: float = Field(
-        0.075, gt=0.005, le=0.3, description="gripper opening an object must fit across [m]"
+    grasp_width_m: Vec2 | None = Field(
+        None,
+        description="range of every drawn object's graspable width (box short side, cylinder and "
+        "sphere diameter, a mesh's middle extent) [m]; null: what the arm's gripper holds "
+        "(drivers/sim/objects.py holdable_widths), filled in when the config is loaded",
     )
     size_range: Vec2 = Field((0.035, 0.10), description="range of an object's longest side [m]")
     drop_height: float = Field(0.12, ge=0.0, le=1.0, description="above the bin floor [m]")
@@ -58,6 +62,12 @@ class SceneParams(StrictParams):
         (), description="objects to draw from (drivers/sim/object_set.py); empty: the built-in classes"
     )
 
+    @model_validator(mode="after")
+    def _check_widths(self) -> SceneParams:
+        if self.grasp_width_m is not None and not 0.0 < self.grasp_width_m[0] < self.grasp_width_m[1]:
+            raise ValueError(f"grasp_width_m must be 0 < narrowest < widest, got {list(self.grasp_width_m)}")
+        return self
+
 
 class SimWorldParams(StrictParams):
     time_step: float = Field(1.0 / 240.0, gt=0.0, le=0.02, description="physics step [s]")
@@ -65,6 +75,24 @@ class SimWorldParams(StrictParams):
     gui: bool = False
     realtime: bool = Field(False, description="pace physics to the wall clock (for watching in the GUI)")
     scene: SceneParams = SceneParams()
+
+    def for_gripper(self, gripper: GripperSpec) -> SimWorldParams:
+        """These parameters with the scene's object widths from ``gripper`` where they are left
+        out (:func:`holdable_widths`).
+
+        Raises:
+            ValueError: ``scene.grasp_width_m`` asks for objects the gripper cannot hold.
+        """
+        lo, hi = holdable_widths(gripper)
+        widths = self.scene.grasp_width_m
+        if widths is None:
+            widths = (lo, hi)
+        elif widths[0] < lo - 1e-9 or widths[1] > hi + 1e-9:
+            raise ValueError(
+                f"scene.grasp_width_m {[round(w, 4) for w in widths]} m: the arm's gripper holds "
+                f"objects {1000 * lo:.1f}-{1000 * hi:.1f} mm across"
+            )
+        return self.model_copy(update={"scene": self.scene.model_copy(update={"grasp_width_m": widths})})
 
 
 @dataclass(frozen=True)
@@ -304,14 +332,9 @@ class SimWorld(World):
         """Create ``spec`` at a pose; returns the body id."""
         c = self.client
         if spec.shape in ("urdf", "mesh"):
-            mesh = self._mesh(spec.shape, spec.asset)
-            longest = float(mesh.extents.max())
-            scale = spec.size[0] / longest
-            middle = float(np.sort(mesh.extents)[1]) * scale
-            if middle > spec.size[1]:
-                # With its middle extent within the opening, every resting pose shows the gripper
-                # at least one horizontal width it can span.
-                scale *= spec.size[1] / middle
+            # With its middle extent within the gripper's widths, every resting pose shows the
+            # gripper at least one horizontal width it can span.
+            scale = mesh_scale(self.mesh_extents(spec.shape, spec.asset), spec.size)
             if spec.shape == "urdf":
                 body = int(p.loadURDF(spec.asset, xyz, quat_xyzw, globalScaling=scale, physicsClientId=c))
                 p.changeVisualShape(body, -1, rgbaColor=spec.rgba, physicsClientId=c)
@@ -363,6 +386,14 @@ class SimWorld(World):
         if col < 0 or vis < 0:
             raise DriverError(self.name, f"PyBullet could not load the mesh {spec.asset}")
         return int(p.createMultiBody(mass, col, vis, xyz, quat_xyzw, physicsClientId=c))
+
+    def mesh_extents(self, shape: str, asset: str) -> np.ndarray:
+        """(3,) AABB extents of a ``urdf`` or ``mesh`` asset at scale 1 [m].
+
+        Raises:
+            DriverError: PyBullet cannot load it.
+        """
+        return self._mesh(shape, asset).extents
 
     def _mesh(self, shape: str, asset: str) -> _Mesh:
         """Extents of an asset at scale 1, measured once by loading it out of the way."""

@@ -10,6 +10,7 @@ import pytest
 from cell.camera_view import CameraView, arm_in_view, objects_gone, split_for_capture
 from cell.config import load_config
 from cell.hardware import build_drivers, connected
+from core.gripper import grasp_frame
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
 from motion.plan import plan_pick
@@ -18,7 +19,7 @@ from perception.background import DepthBackground
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.types import Detection
 from tests.conftest import REPO
-from tests.perception.synthetic import floor, frame, rect_mask, with_shape
+from tests.perception.synthetic import HAND, floor, frame, rect_mask, with_shape
 
 
 @pytest.mark.parametrize("robot", ["ur5", "yumi"])
@@ -39,10 +40,9 @@ def test_the_arm_is_out_of_view_at_observe_and_in_it_over_the_bin(robot: str) ->
     place = np.array([*config.layout.place_bin.center, config.layout.place_bin.floor_thickness + 0.04])
     plan = plan_pick(
         kin,
-        CellCollisionModel(kin, layout_boxes(config.layout)),
+        CellCollisionModel(kin, layout_boxes(config.layout), HAND),
         np.array(kin.spec.observe),
-        np.array([b.center[0], b.center[1], 0.04]),
-        0.3,
+        grasp_frame(np.array([b.center[0], b.center[1], 0.04]), 0.3),
         0.04,
         place,
         config.motion,
@@ -64,7 +64,7 @@ def detect(boxes: list[tuple[tuple[float, float], float]]) -> Detection:
     depth = floor()
     for centre, height in boxes:
         depth = with_shape(depth, rect_mask(centre, (40, 30), 0.0), height)
-    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]), HAND)
     return detector.detect(frame(depth))
 
 

@@ -1,13 +1,23 @@
-"""``cell check`` refuses what ``cell run`` would crash on, naming the file, the key and the reason,
-and warns about a bus anyone on the network could command."""
+"""``cell check`` refuses what ``cell run`` would crash on, naming the file, the key and the reason
+(a pick bin the arm cannot pick from with vertical and tilted grasps among them), and warns about
+a bus anyone on the network could command."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from cell.checks import check_pick, pick_grasps
 from cell.cli import main
+from cell.config import load_config
+from core.gripper import grasp_frame
+from core.layout import BinParams
+from core.transforms import T_from_xyz_rpy
+from motion.errors import MotionError
+from motion.kinematics import ArmKinematics
+from motion.robots import robot_spec
 from tests.conftest import UR5_SIM
 
 
@@ -107,3 +117,57 @@ def test_listening_beyond_loopback_without_authentication_is_a_warning(
 def test_the_shipped_sim_configs_pass(capsys: pytest.CaptureFixture[str]) -> None:
     for robot in ("ur5", "baxter", "yumi"):
         assert main(["check", str(UR5_SIM.parent / f"{robot}_sim.yaml")]) == 0
+
+
+def test_the_pick_bin_is_checked_with_vertical_grasps_at_every_yaw_and_tilted_ones_at_its_walls() -> None:
+    b = BinParams(center=(0.45, -0.25), inner_size=(0.40, 0.30), wall_height=0.1)
+    grasps = pick_grasps(b, np.radians(25.0), np.radians(5.0))
+    centre = np.array(b.center)
+    tilted = [(p, T) for p, T, what in grasps if "tilted" in what]
+    assert len(grasps) - len(tilted) == 9 * 4 and len(tilted) == 8 * 5
+    tilts = set()
+    for p, T in tilted:
+        np.testing.assert_allclose(T[:3, 3], p)
+        assert abs(T[2, 0]) < 1e-12  # the closing axis stays horizontal: the tilt is about it
+        tilt = np.degrees(np.arccos(-T[2, 2]))
+        tilts.add(round(float(tilt)))
+        # The palm, up the approach axis from the fingertips, leans towards the bin's centre.
+        palm = p - 0.1 * T[:3, 2]
+        inward = (centre - p[:2]) / np.linalg.norm(centre - p[:2])
+        lean = (palm[:2] - p[:2]) / np.linalg.norm(palm[:2] - p[:2])
+        np.testing.assert_allclose(lean, inward, atol=1e-9)
+    assert tilts == {5, 10, 15, 20, 25}
+
+
+def test_a_tilted_grasp_can_be_out_of_reach_where_every_vertical_one_is_in() -> None:
+    # The YuMi's old pick bin (centre (0.36, -0.20)): at its corner nearest the robot's right the
+    # vertical grasps plan, but a grasp tilted 15 degrees towards the centre crosses the
+    # shoulder's singularity on its approach.
+    config = load_config(UR5_SIM.parent / "yumi_sim.yaml")
+    arm = config.drivers["arm"].params
+    kin = ArmKinematics(robot_spec("yumi"), T_from_xyz_rpy(arm.base_xyz, arm.base_rpy))  # type: ignore[attr-defined]
+    place = np.array([0.17, -0.42, 0.05])  # the old place bin's centre, 4 cm above its floor
+    corner = np.array([0.256, -0.288, 0.03])
+    for yaw in np.radians([0.0, 45.0, 90.0, 135.0]):
+        check_pick(kin, grasp_frame(corner, yaw), place, config.motion)
+    inward = np.array([0.36, -0.20]) - corner[:2]
+    yaw = float(np.arctan2(inward[0], -inward[1]))
+    with pytest.raises(MotionError):
+        check_pick(kin, grasp_frame(corner, yaw, np.radians(15.0)), place, config.motion)
+
+
+def test_cell_check_refuses_the_yumis_old_bins(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = (UR5_SIM.parent / "yumi_sim.yaml").read_text()
+    for new, old in (
+        ("center: [0.24, -0.42]  ", "center: [0.36, -0.20]  "),
+        ("center: [0.30, -0.17]", "center: [0.17, -0.42]"),
+        ("center: [0.24, -0.42, 0.89]", "center: [0.36, -0.2, 0.89]"),
+        ("xyz: [0.24, -0.42, 0.85]", "xyz: [0.36, -0.20, 0.85]"),
+    ):
+        assert text.count(new) == 1, new
+        text = text.replace(new, old)
+    path = tmp_path / "cell.yaml"
+    path.write_text(text)
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {path}: layout.pick_bin: ") and "out of the yumi's reach" in err

@@ -46,8 +46,8 @@ class Stopped:
 def config_for(tmp: Path, port: int) -> Path:
     """The UR5 cell on its own bus port, with the heuristic scorer (no torch to load)."""
     text = UR5_SIM.read_text().replace("cell_id: ur5-sim", f"cell_id: stop-{port}")
-    assert "perception:\n  gripper:" in text
-    text = text.replace("perception:\n  gripper:", "perception:\n  scorer: heuristic\n  gripper:")
+    assert "\nperception:" not in text
+    text += "\nperception:\n  scorer: heuristic\n"
     text += f"\nbus:\n  listen: [tcp/127.0.0.1:{port}]\n  subscriber_wait_s: 0.0\n"
     path = tmp / f"cell-{port}.yaml"
     path.write_text(text)

@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 
+from core.gripper import grasp_frame
 from motion.plan import PlanParams, plan_pick
 from tests.motion.test_ik import cell
 
@@ -19,8 +20,7 @@ def test_lift_and_transfer_join_in_motion_where_that_is_faster_and_segments_are_
             kin,
             None,
             np.array(kin.spec.observe),
-            np.array([b.center[0], b.center[1], 0.03]),
-            yaw,
+            grasp_frame(np.array([b.center[0], b.center[1], 0.03]), yaw),
             0.06,
             np.array([place.center[0], place.center[1], 0.05]),
             PlanParams(),

@@ -7,7 +7,11 @@ import numpy as np
 import numpy.typing as npt
 
 from core import CameraIntrinsics, RGBDFrame
+from core.gripper import HandModel
 from core.transforms import T_from_xyz_rpy
+from motion.robots import robot_spec
+from perception.gripper import GraspParams, GripperGeometry
+from perception.hand_fit import HandFit
 
 K = CameraIntrinsics(640, 480, 589.3, 589.3, 319.5, 239.5)
 FLOOR = 0.80
@@ -44,3 +48,9 @@ def disk_mask(centre: tuple[int, int], radius: int) -> npt.NDArray[np.bool_]:
     m = np.zeros((480, 640), np.uint8)
     cv2.circle(m, centre, radius, 1, -1)
     return m.astype(bool)
+
+
+# The UR5's gripper (Robotiq 2F-85-like), with the default margins; no bin walls unless a test adds them.
+HAND = HandModel(robot_spec("ur5").gripper)
+GRIPPER = GripperGeometry.of(HAND, GraspParams())
+FIT = HandFit(HAND, GraspParams(), None)  # the hand bounded by depth alone (no bin walls)

@@ -15,13 +15,13 @@ from perception.model import DEFAULT_WEIGHTS, ModelError, load_model
 from perception.pipeline import GraspDetector, PerceptionParams, make_scorer
 from perception.train import train
 from perception.types import GraspRect
-from tests.perception.synthetic import floor, frame, rect_mask, with_shape
+from tests.perception.synthetic import HAND, floor, frame, rect_mask, with_shape
 
 
 def box_scene() -> tuple[object, dict]:
     depth = with_shape(floor(), rect_mask((320, 240), (40, 24), 0.0), 0.03)
     f = frame(depth)
-    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]), HAND)
     return f, {r.label: r for r in detector.detect(f).regions}
 
 
@@ -110,7 +110,7 @@ def test_the_network_reranks_the_heuristics_best_of_the_highest_regions_only() -
     depth = with_shape(with_shape(floor(), tall, 0.05), low, 0.03)
     f = frame(depth)
     params = PerceptionParams(scorer="cnn", cnn_regions=1, cnn_per_region=2)
-    detector = GraspDetector(params, DepthBackground([frame(floor())]))
+    detector = GraspDetector(params, DepthBackground([frame(floor())]), HAND)
     regions = {r.label: r for r in detector.detect(f).regions}
     top, other = sorted(regions, key=lambda label: -regions[label].height)
     rects = [GraspRect((250.0 + dx, 240.0), np.pi / 2, 32.0, 10.0, "test", top) for dx in (-8, -4, 0, 4, 8)]

@@ -7,13 +7,23 @@ import pytest
 
 from perception.background import DepthBackground
 from perception.candidates import CandidateParams, frame_candidates
-from perception.gripper import GripperGeometry
 from perception.mip import hull_patches, is_rectangular, mip_grasps
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.regions import find_regions
 from perception.types import GraspRect, Reject
 from perception.validation import validate
-from tests.perception.synthetic import FLOOR, K, disk_mask, floor, frame, rect_mask, with_shape
+from tests.perception.synthetic import (
+    FIT,
+    FLOOR,
+    GRIPPER,
+    HAND,
+    K,
+    disk_mask,
+    floor,
+    frame,
+    rect_mask,
+    with_shape,
+)
 
 
 def regions_of(depth: np.ndarray) -> tuple[list, np.ndarray]:
@@ -37,10 +47,8 @@ def test_rectangle_takes_the_special_case_with_1_3_times_the_short_edge() -> Non
 def test_disk_yields_antipodal_grasps_through_its_centre() -> None:
     regions, labels = regions_of(with_shape(floor(), disk_mask((300, 200), 20), 0.04))
     (region,) = regions
-    grasps = frame_candidates(
-        [region], labels, GripperGeometry(), K.fx, CandidateParams(generators=("com_rotation",))
-    )
-    margin_px = GripperGeometry().contact_margin_m * K.fx / region.top_depth
+    grasps = frame_candidates([region], labels, GRIPPER, K.fx, CandidateParams(generators=("com_rotation",)))
+    margin_px = GRIPPER.contact_margin_m * K.fx / region.top_depth
     assert len(grasps) == 18  # every 10 degrees over 180, all antipodal on a circle
     for g in grasps:
         assert np.hypot(g.center[0] - 300, g.center[1] - 200) < 1.5
@@ -72,11 +80,11 @@ def test_neighbour_under_a_finger_is_a_collision_and_missing_depth_is_nan_depth(
     across = GraspRect((300.0, 240.0), np.pi / 2, 40.0, 12.0, "test", box_label)
     holed = depth.copy()
     holed[255:275, 285:315] = np.nan
-    ok, rejected = validate([into_neighbour], by_label, depth, K.fx, GripperGeometry())
+    ok, rejected = validate([into_neighbour], by_label, frame(depth), GRIPPER, FIT)
     assert not ok and rejected[0].reason is Reject.COLLISION
-    ok, rejected = validate([across], by_label, holed, K.fx, GripperGeometry())
+    ok, rejected = validate([across], by_label, frame(holed), GRIPPER, FIT)
     assert not ok and rejected[0].reason is Reject.NAN_DEPTH
-    ok, _ = validate([across], by_label, depth, K.fx, GripperGeometry())
+    ok, _ = validate([across], by_label, frame(depth), GRIPPER, FIT)
     assert len(ok) == 1
 
 
@@ -87,7 +95,7 @@ def test_rectangle_against_a_wall_falls_back_to_grasps_along_the_wall() -> None:
     wall[190:222, 200:440] = True  # a 0.10 m wall 3 px above the box's long side (in the background)
     empty = with_shape(floor(), wall, 0.10)
     depth = with_shape(empty, rect_mask((320, 240), (50, 30), 0.0), 0.03)
-    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(empty)]))
+    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(empty)]), HAND)
     result = detector.detect(frame(depth))
     assert any(r.rect.source == "mip" and r.reason is Reject.COLLISION for r in result.rejected)
     assert result.grasps
@@ -98,7 +106,7 @@ def test_rectangle_against_a_wall_falls_back_to_grasps_along_the_wall() -> None:
 
 def test_world_pose_of_a_centred_box() -> None:
     depth = with_shape(floor(), rect_mask((319.5, 239.5), (50, 30), 0.0), 0.03)
-    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]), HAND)
     result = detector.detect(frame(depth))
     best = result.grasps[0]
     # The camera is above (0.45, -0.25); the box's top at 0.03 m above the floor plane z = 0.
@@ -118,7 +126,7 @@ def test_world_pose_of_a_centred_box() -> None:
     ],
 )
 def test_degenerate_frames_give_empty_results_with_a_reason(name: str, depth: np.ndarray) -> None:
-    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]))
+    detector = GraspDetector(PerceptionParams(), DepthBackground([frame(floor())]), HAND)
     result = detector.detect(frame(depth))
     assert result.grasps == []
     assert result.reason, name
@@ -169,7 +177,7 @@ def test_an_upright_mug_seen_as_a_thin_rim_is_one_disk_to_grasp_across() -> None
     depth[rim & ~disk_mask((320, 240), 18)] = np.nan  # the inner wall gives no reading
     speckle = np.random.default_rng(0).random(depth.shape) < 0.0005
     depth[speckle & ~outer] = FLOOR - 0.02  # isolated noise pixels on the floor
-    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(floor())]))
+    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(floor())]), HAND)
     result = detector.detect(frame(depth))
     (region,) = [r for r in result.regions if r.area > 100]
     assert region.area > 0.9 * np.pi * 22**2  # the interior belongs to the mug

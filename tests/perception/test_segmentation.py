@@ -7,10 +7,19 @@ import numpy as np
 from core import RGBDFrame
 from perception.background import DepthBackground
 from perception.candidates import CandidateParams, frame_candidates
-from perception.gripper import GripperGeometry
 from perception.regions import find_regions
 from perception.segmentation import SegmentationParams, edge_cut, regrow
-from tests.perception.synthetic import FLOOR, T_DOWN, K, disk_mask, floor, frame, rect_mask, with_shape
+from tests.perception.synthetic import (
+    FLOOR,
+    GRIPPER,
+    T_DOWN,
+    K,
+    disk_mask,
+    floor,
+    frame,
+    rect_mask,
+    with_shape,
+)
 
 LEFT = rect_mask((280, 240), (40, 40), 0.0)  # columns 260..299
 RIGHT = rect_mask((320, 240), (40, 40), 0.0)  # columns 300..339: touches LEFT
@@ -85,7 +94,7 @@ def test_a_lower_neighbour_beside_a_finger_is_left_to_the_depth_check() -> None:
         f = frame(depth)
         regions, labels = find_regions(background.foreground(f), background.depth - depth, depth, 40)
         (own,) = [r for r in regions if abs((FLOOR - r.top_depth) - 0.03) < 0.004]
-        rects = frame_candidates(regions, labels, GripperGeometry(), K.fx, params)
+        rects = frame_candidates(regions, labels, GRIPPER, K.fx, params)
         across_x = [
             r for r in rects if r.region == own.label and abs(np.sin(r.angle)) < 0.1
         ]  # closing along u: the right finger lands beside or on the neighbour

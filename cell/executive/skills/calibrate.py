@@ -27,7 +27,7 @@ class Calibrate(Skill):
             if problem is None:
                 frames.append(frame)
         background = make_background(frames, rig.perception.background)
-        detector = GraspDetector(rig.perception, background)
+        detector = GraspDetector(rig.perception, background, rig.hand, rig.layout.pick_bin)
         detector.roi = roi = pick_bin_roi(rig.layout, frames[0]) if rig.roi is None else rig.roi
         rig.calibration = Calibration(background, detector, CameraView.of(rig.layout, frames[0], roi))
         rig.events.emit(Calibrated(len(frames), rig.now()))

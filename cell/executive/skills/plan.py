@@ -1,7 +1,10 @@
 """``planning``: the attempt begins; plan the best-ranked grasp that can be planned.
 
-The planner's refusals (unreachable, a collision in the cell model, a limit) are the attempt's
-failure when no grasp of the frame can be planned; planning time is charged to the clock.
+Each grasp the planner refuses (unreachable, a collision in the cell model, a limit) is a
+rejection with its reason in the attempt's rejection counts (``planner_<kind>``); when no grasp
+of the frame can be planned the first refusal is the attempt's failure. A refused grasp was
+never tried on the object, so it does not enter the failure memory. Planning time is charged
+to the clock.
 """
 
 from __future__ import annotations
@@ -40,10 +43,12 @@ class PlanPick(Skill):
             record.detail = detection.reason
             return Outcome.FAILED
         tries = detection.grasps[: rig.params.grasp_tries]
-        plan, grasp, failure = await plan_first(rig, tries)
+        plan, grasp, refusals = await plan_first(rig, tries)
+        for kind, _ in refusals:
+            key = f"{PLANNER_REJECTION}{kind.value}"
+            record.rejected[key] = record.rejected.get(key, 0) + 1
         if plan is None or grasp is None:
-            record.failure, record.detail = failure
-            scene.memory.add(*tries)
+            record.failure, record.detail = refusals[0] if refusals else (FailureKind.NO_FEASIBLE_GRASP, "")
             return Outcome.FAILED
         attempt.plan, attempt.grasp = plan, grasp
         record.grasp = grasp_json(grasp)
@@ -57,29 +62,26 @@ class PlanPick(Skill):
         return Outcome.PLANNED
 
 
+PLANNER_REJECTION = "planner_"  # rejection counts of grasps the planner refused, by failure kind
+
+
 async def plan_first(
     rig: Rig, grasps: list[GraspPose]
-) -> tuple[PickPlan | None, GraspPose | None, tuple[FailureKind, str]]:
-    """The first of ``grasps`` that can be planned, with its plan; else the first refusal."""
+) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
+    """The first of ``grasps`` that can be planned, with its plan, and the refusals before it
+    (failure kind and the planner's reason, in the order tried)."""
     q = (await rig.arm.joint_state()).position
-    first_failure: tuple[FailureKind, str] | None = None
+    refusals: list[tuple[FailureKind, str]] = []
     for grasp in grasps:
         t0 = time.perf_counter()
         try:
             plan = plan_pick(
-                rig.kin,
-                rig.collision,
-                q,
-                grasp.position,
-                grasp.yaw,
-                grasp.opening,
-                rig.place_position,
-                rig.motion,
+                rig.kin, rig.collision, q, grasp.tcp_pose(), grasp.opening, rig.place_position, rig.motion
             )
-            return plan, grasp, (FailureKind.FAULT, "")
+            return plan, grasp, refusals
         except MotionError as exc:
-            first_failure = first_failure or (exc.kind, str(exc))
+            refusals.append((exc.kind, str(exc)))
         finally:
             rig.charge(time.perf_counter() - t0)
         await asyncio.sleep(0)  # commands (an e-stop) are served between plans
-    return None, None, first_failure or (FailureKind.NO_FEASIBLE_GRASP, "no grasp to plan")
+    return None, None, refusals

@@ -107,8 +107,12 @@ def test_a_planning_failure_moves_nothing_and_counts_toward_the_stop_rule(tmp_pa
     unreachable = config.motion.model_copy(update={"pregrasp_height_m": 3.0})  # above every arm's reach
     cell = make_cell(tmp_path, robot, config=dataclasses.replace(config, motion=unreachable))
     assert clear(cell) is Ending.GAVE_UP
-    assert failures(cell)[0] == "unreachable"
-    assert len(failures(cell)) == 3
+    # Refused grasps were never tried: they are rejections with the planner's reason, not
+    # failures to avoid, so every attempt plans the frame's grasps afresh and is refused again.
+    assert failures(cell) == ["unreachable"] * 3
+    for attempt in cell.records("attempt"):
+        assert attempt["rejected"]["planner_unreachable"] >= 1
+        assert "avoided" not in attempt["rejected"]
     assert cell.arm.executed == [] and cell.gripper.actions == []  # calibration found the arm at observe
 
 

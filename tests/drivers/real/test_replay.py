@@ -19,6 +19,7 @@ from perception.background import make_background
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.report import detection_json
 from tests.conftest import UR5_SIM
+from tests.perception.synthetic import HAND
 
 
 def replay_config(tmp_path: Path, recording: Path, **extra: object) -> Path:
@@ -54,7 +55,7 @@ def test_recorded_frames_replay_exactly_and_perceive_identically(tmp_path: Path)
     params = PerceptionParams()
 
     def detections(source: list[RGBDFrame]) -> list[dict]:
-        detector = GraspDetector(params, make_background(source[:3], params.background))
+        detector = GraspDetector(params, make_background(source[:3], params.background), HAND)
         out = []
         for frame in source[3:]:
             d = detection_json(detector.detect(frame))

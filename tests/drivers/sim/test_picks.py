@@ -14,6 +14,7 @@ from cell.config import load_config
 from cell.hardware import CellDrivers, build_drivers
 from cell.lab.pick_demo import PickDemo, grid_poses
 from core import ExecutionOutcome, ExecutionResult, JointTrajectory
+from core.gripper import grasp_frame
 from drivers.sim.arm import SimArm
 from motion.errors import PlanCollision, Unreachable
 from motion.plan import plan_pick
@@ -76,12 +77,22 @@ def test_unreachable_and_colliding_targets_raise_and_the_arm_stays_still(
     async def run() -> None:
         before = (await arm.joint_state()).position
         with pytest.raises(Unreachable):
-            plan_pick(demo.kin, demo.collision, before, np.array([3.0, 0.0, 0.05]), 0.0, 0.05, place)
+            plan_pick(
+                demo.kin, demo.collision, before, grasp_frame(np.array([3.0, 0.0, 0.05]), 0.0), 0.05, place
+            )
         # A grasp on the bin's near wall, 2 cm below its top edge, fingers along the wall.
         wall_x = b.center[0] - b.inner_size[0] / 2 - b.wall_thickness / 2
         inside_wall = np.array([wall_x, b.center[1], b.floor_thickness + b.wall_height - 0.02])
         with pytest.raises(PlanCollision) as info:
-            plan_pick(demo.kin, demo.collision, before, inside_wall, np.pi / 2, 0.05, place, demo.plan_params)
+            plan_pick(
+                demo.kin,
+                demo.collision,
+                before,
+                grasp_frame(inside_wall, np.pi / 2),
+                0.05,
+                place,
+                demo.plan_params,
+            )
         assert info.value.pair[1].startswith("cell/pick_bin")
         demo.world.step(60)
         after = (await arm.joint_state()).position

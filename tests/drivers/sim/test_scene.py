@@ -11,7 +11,9 @@ import pytest
 from cell.config import load_config
 from cell.hardware import CellDrivers
 from drivers.sim import SimKinectCamera, SimWorld, generate_scene
+from drivers.sim.objects import OPEN_MARGIN_M
 from drivers.sim.world import SimWorldParams
+from motion.robots import robot_spec
 from tests.conftest import UR5_SIM
 
 
@@ -75,7 +77,7 @@ def test_every_object_rests_inside_the_pick_bin(kind: str, count: int, seeds: ra
 def test_every_object_seen_from_above_fits_the_gripper_across(sim_cell: CellDrivers) -> None:
     world, cam = sim_cell.world, sim_cell.camera
     assert isinstance(world, SimWorld) and isinstance(cam, SimKinectCamera)
-    limit = world.params.scene.max_grasp_width
+    limit = robot_spec("ur5").gripper.max_width_m - OPEN_MARGIN_M  # the open fingers' margin left
     for seed in range(3):
         generate_scene(world, seed, "pile", 8)
         frame = asyncio.run(cam.capture())
