@@ -29,7 +29,7 @@ from core import BinParams, CameraIntrinsics
 from core.gripper import TIP_BELOW_TCP_M, HandModel
 from perception.geometry import project
 from perception.gripper import GraspParams
-from perception.lines import sample_uv
+from perception.lines import pixel_indices, read_pixels
 
 FloatArray = npt.NDArray[np.float64]
 CORNER_SIGNS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))  # (8, 3); index 4x + 2y + z
@@ -207,9 +207,10 @@ class HandFit:
         t = T[:, :3, 3] @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
         cam = np.matmul(self._depth_points(opening), R.transpose(0, 2, 1)) + t[:, None, :]
         uv = project(cam, K)
-        surface, _ = sample_uv(depth, uv[..., 0], uv[..., 1], np.nan)
+        index, inside = pixel_indices(depth.shape, uv[..., 0], uv[..., 1])
+        surface = read_pixels(depth, index, inside, np.nan)
         if static is not None:
-            empty, _ = sample_uv(static, uv[..., 0], uv[..., 1], np.nan)
+            empty = read_pixels(static, index, inside, np.nan)
             with np.errstate(invalid="ignore"):
                 surface[empty - surface < STATIC_HEIGHT_M] = np.nan  # the bin: free here
         dip = cam[..., 2] + self.params.surface_margin_m - surface

@@ -102,23 +102,39 @@ def normal_field(
     return NormalField(np.asarray(smooth, dtype=np.float32), (x0, y0))
 
 
+def pixel_indices(
+    shape: tuple[int, ...], u_px: FloatArray, v_px: FloatArray
+) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
+    """Flat indices of the nearest pixels of an image of ``shape`` at (``u_px``, ``v_px``) [px]
+    (clamped to the image) and where the points fall inside it; one set of indices serves
+    several images of the frame (depth, the background)."""
+    h, w = shape[:2]
+    u = np.rint(u_px).astype(np.intp)
+    v = np.rint(v_px).astype(np.intp)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    # Clamp with ufuncs in place: np.clip's Python wrapper costs more than the work here.
+    np.minimum(np.maximum(u, 0, out=u), w - 1, out=u)
+    np.minimum(np.maximum(v, 0, out=v), h - 1, out=v)
+    return v * w + u, inside
+
+
+def read_pixels(
+    image: npt.NDArray[Any], index: npt.NDArray[np.intp], inside: npt.NDArray[np.bool_], outside: float
+) -> npt.NDArray[Any]:
+    """``image`` at flat pixel indices (:func:`pixel_indices`); ``outside`` where a point fell off it."""
+    values = image.ravel()[index]
+    values[~inside] = outside
+    return values
+
+
 def sample_uv(
     image: npt.NDArray[Any], u_px: FloatArray, v_px: FloatArray, outside: float
 ) -> tuple[npt.NDArray[Any], npt.NDArray[np.bool_]]:
     """Nearest-pixel values of ``image`` at (``u_px``, ``v_px``), two arrays of one shape [px];
     ``outside`` where a point falls off the image. Returns the values (``image``'s dtype) and
     where the points fall inside the image."""
-    h, w = image.shape
-    u = np.rint(u_px).astype(np.intp)
-    v = np.rint(v_px).astype(np.intp)
-    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    # Clamp (ufuncs in place: np.clip's Python wrapper costs more than the work here), read
-    # everything in one gather, then overwrite what fell outside.
-    values = image[
-        np.minimum(np.maximum(v, 0, out=v), h - 1, out=v), np.minimum(np.maximum(u, 0, out=u), w - 1, out=u)
-    ]
-    values[~inside] = outside
-    return values, inside
+    index, inside = pixel_indices(image.shape, u_px, v_px)
+    return read_pixels(image, index, inside, outside), inside
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ import numpy.typing as npt
 from core import RGBDFrame
 from perception.gripper import GripperGeometry
 from perception.hand_fit import STATIC_HEIGHT_M, HandFit
-from perception.lines import finger_samples, sample_uv
+from perception.lines import finger_samples, pixel_indices, read_pixels
 from perception.placement import HandPlacer, Validated
 from perception.types import GraspRect, Region, Reject, Rejected
 
@@ -62,10 +62,11 @@ def obstacles(
 ) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
     """Depth [m] at image points, with the static bin (within ``STATIC_HEIGHT_M`` of ``static``)
     pushed out of the way to ``FAR_M``; NaN stays unknown. Also where the points fall in the image."""
-    d, inside = sample_uv(depth, u, v, np.nan)
+    index, inside = pixel_indices(depth.shape, u, v)
+    d = read_pixels(depth, index, inside, np.nan)
     if static is None:
         return d, inside
-    empty, _ = sample_uv(static, u, v, np.nan)
+    empty = read_pixels(static, index, inside, np.nan)
     with np.errstate(invalid="ignore"):
         d = np.where(empty - d < STATIC_HEIGHT_M, FAR_M, d)  # NaN compares False: kept as read
     return d, inside

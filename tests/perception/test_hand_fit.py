@@ -152,3 +152,20 @@ def test_the_planner_accepts_what_perception_validated_and_refuses_the_vertical_
             place,
         )
     assert "pick_bin_wall" in info.value.pair[1]
+
+
+def test_the_planner_places_the_fingers_at_the_planned_opening() -> None:
+    """A grasp closing across the -y wall with a 40 mm opening whose fingers stand 10 mm off the
+    wall: fully open (85 mm) the wall-side finger would be inside the wall; at the planned opening
+    (plus the model's margin) the plan is accepted."""
+    kin = ArmKinematics(robot_spec("ur5"))
+    collision = CellCollisionModel(kin, layout_boxes(LAYOUT), HandModel(kin.spec.gripper))
+    opening = 0.040
+    thickness = kin.spec.gripper.finger_size_m[0]
+    y = WALL_Y + 0.010 + thickness + 0.5 * float(collision.hand.modelled_width(np.array(opening)))
+    T = grasp_frame(np.array([BIN.center[0], y, BOUNDS.floor_z + 0.02]), np.pi / 2)
+    place = np.array([*LAYOUT.place_bin.center, 0.05])
+    plan_pick(kin, collision, np.array(kin.spec.observe), T, opening, place)
+    with pytest.raises(PlanCollision) as info:
+        plan_pick(kin, collision, np.array(kin.spec.observe), T, kin.spec.gripper.max_width_m, place)
+    assert info.value.pair[0].startswith("gripper_finger") and "pick_bin_wall" in info.value.pair[1]
