@@ -132,8 +132,9 @@ class HandModel:
 
 def grasp_frame(position: FloatArray, yaw: float, tilt: float = 0.0) -> FloatArray:
     """(4, 4) world TCP pose: approach down, closing axis at ``yaw`` about world z [rad],
-    then tilted by ``tilt`` [rad] about the closing axis: a positive tilt leans the palm towards
-    the vertical frame's +y, the fingertips staying where they were. Vertical is ``tilt = 0``."""
+    then tilted by ``tilt`` [rad] about the closing axis through the TCP: a positive tilt leans
+    the palm towards the vertical frame's +y (the fingertips, 10 mm below the TCP, swing the other
+    way by 10 mm x sin(tilt)). Vertical is ``tilt = 0``."""
     c, s = np.cos(yaw), np.sin(yaw)
     R = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])  # columns: closing, across, approach
     ct, st = np.cos(tilt), np.sin(tilt)

@@ -11,10 +11,10 @@ plus its margin, swept along the approach):
   The fingertips' lowest corner is kept ``floor_margin_m`` above the floor by lifting the TCP
   (:meth:`HandFit.floor_lift`): the approach depth is clamped, never refused.
 - **what depth sees** (neighbours, the object's own top, the walls' rims): points on the palm's
-  underside (at the grasp and at the approach's start) and on the fingers' upper
-  ends must lie ``surface_margin_m`` nearer the camera than the surface seen along their pixel
-  ray; everything below a visible surface is taken as solid. Unknown depth (NaN) is free: the
-  fingers' own 50 % valid-depth rule guards the grasp itself.
+  underside (at the grasp, halfway up the approach and at its start) and on the fingers' corners
+  (at their upper ends and halfway down) must lie ``surface_margin_m`` nearer the camera than
+  the surface seen along their pixel ray; everything below a visible surface is taken as solid.
+  Unknown depth (NaN) is free: the fingers' own 50 % valid-depth rule guards the grasp itself.
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ STATIC_HEIGHT_M = 0.005  # depth within this of the empty bin's is the bin itsel
 FINGER_SIDE = np.repeat([-1.0, 1.0], 4)
 FINGER_FACE = np.tile(np.repeat([0.0, 1.0], 2), 2)
 FINGER_ACROSS = np.tile([-1.0, 1.0], 4)
-SWEEP_FRACTIONS = (0.0, 1.0)  # palm samples along the approach: at the grasp and at its start
+SWEEP_FRACTIONS = (0.0, 0.5, 1.0)  # palm samples along the approach: at the grasp, halfway, its start
+FINGER_LEVELS = (0.0, 0.5)  # finger samples: at their upper ends and halfway down to the tips
 
 
 @dataclass(frozen=True)
@@ -80,7 +81,7 @@ class HandFit:
         grid = [(x * px / 2, y * py / 2) for x in (-1, 0, 1) for y in (-1, 0, 1)]
         self._palm_points = np.array(
             [(x, y, self._finger_top - f * hand.approach_m) for f in SWEEP_FRACTIONS for x, y in grid]
-        )  # (18, 3) TCP frame
+        )  # (27, 3) TCP frame
 
     def _half_open(self, opening: FloatArray) -> FloatArray:
         return 0.5 * self.hand.modelled_width(opening)
@@ -110,7 +111,7 @@ class HandFit:
 
     def tips_outside(self, T: FloatArray, opening: FloatArray) -> npt.NDArray[np.bool_]:
         """(N,) a fingertip corner lies below the rim outside the walls' margin: no tilt about
-        the closing axis can help (the tips stay where they are)."""
+        the closing axis can help (it moves the tips by 10 mm x sin(tilt) at most)."""
         if self.bin is None or not len(T):
             return np.zeros(len(T), dtype=bool)
         tips = np.empty((len(T), 8, 3))
@@ -176,16 +177,19 @@ class HandFit:
         return np.asarray((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))
 
     def _depth_points(self, opening: FloatArray) -> FloatArray:
-        """(N, 26, 3) TCP-frame samples: the palm's underside along the sweep, the fingers' tops."""
+        """(N, 43, 3) TCP-frame samples: the palm's underside along the sweep (27), the fingers'
+        corners at their upper ends and halfway down (16; a tilted finger leans over what the
+        fingertips' footprint does not cover)."""
         n = len(opening)
-        out = np.empty((n, len(self._palm_points) + len(FINGER_SIDE), 3))
-        out[:, : len(self._palm_points)] = self._palm_points
-        fingers = out[:, len(self._palm_points) :]
-        fingers[..., 0] = (
-            FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
-        )
-        fingers[..., 1] = FINGER_ACROSS * self._finger_y / 2
-        fingers[..., 2] = self._finger_top
+        palm = len(self._palm_points)
+        out = np.empty((n, palm + len(FINGER_LEVELS) * len(FINGER_SIDE), 3))
+        out[:, :palm] = self._palm_points
+        x = FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
+        for k, level in enumerate(FINGER_LEVELS):
+            fingers = out[:, palm + k * len(FINGER_SIDE) : palm + (k + 1) * len(FINGER_SIDE)]
+            fingers[..., 0] = x
+            fingers[..., 1] = FINGER_ACROSS * self._finger_y / 2
+            fingers[..., 2] = self._finger_top + level * (TIP_BELOW_TCP_M - self._finger_top)
         return out
 
     def surface_gap(

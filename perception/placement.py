@@ -9,7 +9,8 @@ For each candidate the gripper model goes to its world pose (:mod:`perception.ha
    ``tilt_step_deg`` up to ``max_tilt_deg``, smallest first, both ways. The closing direction
    (and so the antipodal contacts) is kept; the palm swings away from a wall or a taller
    neighbour. At most ``TILT_CANDIDATES`` per region, those whose fingertips are inside the
-   walls (a tilt about the closing axis leaves the tips where they are); a region keeps the
+   walls (a tilt about the TCP, 10 mm above the tips, moves them 4 mm at most: it cannot take a
+   tip out of a wall it is in); a region keeps the
    candidates that fit at the smallest tilt any of them fits at;
 3. **flush** — a candidate whose fingertip would enter a wall, closing across that wall: the
    wall-side finger is moved in to run along the wall (``flush_wall_margin_m`` off it) and
@@ -125,7 +126,7 @@ class HandPlacer:
         lift = self.fit.floor_lift(T, opening)
         T[:, 2, 3] += lift
         gap = self._gap(T, opening)
-        can_rise = (gap > 0.0) & (gap / self.down <= self.spare[index] - lift)
+        can_rise = (gap > 0.0) & (gap / self.down + RISE_SLACK_M <= self.spare[index] - lift)
         rise = np.where(can_rise, gap / self.down + RISE_SLACK_M, 0.0)
         T[:, 2, 3] += rise
         dips = gap > 0.0
