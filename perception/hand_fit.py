@@ -114,12 +114,7 @@ class HandFit:
         the closing axis can help (it moves the tips by 10 mm x sin(tilt) at most)."""
         if self.bin is None or not len(T):
             return np.zeros(len(T), dtype=bool)
-        tips = np.empty((len(T), 8, 3))
-        tips[..., 0] = (
-            FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
-        )
-        tips[..., 1] = FINGER_ACROSS * self._finger_y / 2
-        tips[..., 2] = TIP_BELOW_TCP_M
+        tips = self._finger_corners(opening, (TIP_BELOW_TCP_M,))
         world = np.matmul(tips, T[:, :3, :3].transpose(0, 2, 1)) + T[:, None, :3, 3]
         inside = self._inside(world, self.params.wall_margin_m)
         return np.asarray(((world[..., 2] < self.bin.rim_z) & ~inside).any(axis=1))
@@ -176,21 +171,24 @@ class HandFit:
         x, y = p[..., 0], p[..., 1]
         return np.asarray((x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))
 
+    def _finger_corners(self, opening: FloatArray, heights: tuple[float, ...]) -> FloatArray:
+        """(N, 8 x len(heights), 3) both fingers' four corners at each TCP-frame height [m]."""
+        n, k = len(opening), len(FINGER_SIDE)
+        out = np.empty((n, k * len(heights), 3))
+        x = FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
+        for i, z in enumerate(heights):
+            out[:, i * k : (i + 1) * k, 0] = x
+            out[:, i * k : (i + 1) * k, 1] = FINGER_ACROSS * self._finger_y / 2
+            out[:, i * k : (i + 1) * k, 2] = z
+        return out
+
     def _depth_points(self, opening: FloatArray) -> FloatArray:
         """(N, 43, 3) TCP-frame samples: the palm's underside along the sweep (27), the fingers'
         corners at their upper ends and halfway down (16; a tilted finger leans over what the
         fingertips' footprint does not cover)."""
-        n = len(opening)
-        palm = len(self._palm_points)
-        out = np.empty((n, palm + len(FINGER_LEVELS) * len(FINGER_SIDE), 3))
-        out[:, :palm] = self._palm_points
-        x = FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
-        for k, level in enumerate(FINGER_LEVELS):
-            fingers = out[:, palm + k * len(FINGER_SIDE) : palm + (k + 1) * len(FINGER_SIDE)]
-            fingers[..., 0] = x
-            fingers[..., 1] = FINGER_ACROSS * self._finger_y / 2
-            fingers[..., 2] = self._finger_top + level * (TIP_BELOW_TCP_M - self._finger_top)
-        return out
+        heights = tuple(self._finger_top + f * (TIP_BELOW_TCP_M - self._finger_top) for f in FINGER_LEVELS)
+        palm = np.broadcast_to(self._palm_points, (len(opening), *self._palm_points.shape))
+        return np.concatenate([palm, self._finger_corners(opening, heights)], axis=1)
 
     def surface_gap(
         self,

@@ -7,6 +7,7 @@ returns an empty result with the reason, never an exception.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,7 +28,7 @@ from perception.hand_fit import BinBounds, HandFit
 from perception.regions import find_regions
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut, foreground_box
-from perception.types import Detection, GraspPose, GraspRect, Reject, Rejected
+from perception.types import Detection, GraspPose, Reject, Rejected
 from perception.validation import validate
 
 MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale background
@@ -172,28 +173,10 @@ class GraspDetector:
         if grasp.max_tilt_deg > 0.0:  # vertical preferred: a tilted grasp loses score with its tilt
             tilt = np.abs(np.array([v.tilt for v in valid]))
             scores = scores - grasp.tilt_penalty * tilt / np.deg2rad(grasp.max_tilt_deg)
-        order = rank_order(np.array([v.region.height for v in valid]), scores)
+        order = rank_order(np.array([v.object_height for v in valid]), scores)
         lap("scoring")
         poses = [
-            GraspPose(
-                v.position,
-                v.yaw,
-                v.opening_m,
-                v.approach_depth_m,
-                v.region.height,
-                score,
-                GraspRect(
-                    v.rect.center,
-                    v.rect.angle,
-                    v.rect.opening,
-                    v.rect.finger_width,
-                    v.rect.source,
-                    v.rect.region,
-                    score,
-                ),
-                v.tilt,
-                v.kind,
-            )
+            dataclasses.replace(v, score=score, rect=dataclasses.replace(v.rect, score=score))
             for v, score in zip((valid[i] for i in order), scores[order].tolist(), strict=True)
         ]
         angle = np.deg2rad(self.params.avoid_angle_deg)

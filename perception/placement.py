@@ -18,7 +18,8 @@ For each candidate the gripper model goes to its world pose (:mod:`perception.ha
    object (the trimming left ``contact_margin_m``); vertical first, then tilted (in a corner
    the palm may have to lean away from the other wall); checked with the same model.
 
-What fits is returned with its pose; the rest are BIN_WALL or HAND_COLLISION rejections.
+What fits is returned as a :class:`GraspPose` (score 0 until ranked); the rest are BIN_WALL or
+HAND_COLLISION rejections.
 """
 
 from __future__ import annotations
@@ -32,34 +33,13 @@ from core import RGBDFrame
 from core.gripper import TIP_BELOW_TCP_M, grasp_frames
 from perception.geometry import rect_world
 from perception.hand_fit import FIT_OK, FIT_SURFACE, FIT_WALL, HandFit
-from perception.types import GraspKind, GraspRect, Region, Reject, Rejected
+from perception.types import GraspKind, GraspPose, GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
 RISE_SLACK_M = 0.001  # a hand lifted clear of a surface goes this much further [m]
 TILT_CANDIDATES = 8  # a region's candidates searched for a tilt when no vertical grasp fits it
 FLUSH_EPS_M = 2e-4  # a flush finger is placed this much inside its margin (rounding) [m]
 FLUSH_MIN_COS = np.cos(np.deg2rad(30.0))  # a flush grasp closes within 30 degrees of the wall's normal
-
-
-@dataclass(frozen=True)
-class Validated:
-    """A candidate that passed, with what validation measured and where the hand goes.
-
-    Attributes:
-        opening_m: Between the fingers' inner faces [m] (world), as the hand approaches.
-        approach_depth_m: TCP below the object's top [m].
-        position: (3,) TCP at closing [m], world. yaw, tilt: its pose [rad] (``grasp_frame``).
-        kind: normal, tilted or flush.
-    """
-
-    rect: GraspRect
-    opening_m: float
-    approach_depth_m: float
-    region: Region
-    position: FloatArray
-    yaw: float
-    tilt: float = 0.0
-    kind: GraspKind = GraspKind.NORMAL
 
 
 def tilt_steps(max_tilt_deg: float, step_deg: float) -> FloatArray:
@@ -136,18 +116,18 @@ class HandPlacer:
         codes = np.where(walls, FIT_WALL, np.where(dips, FIT_SURFACE, FIT_OK)).astype(np.int8)
         return Placed(T, codes, self.depth_in[index] - lift - rise)
 
-    def run(self) -> tuple[list[Validated], list[Rejected]]:
+    def run(self) -> tuple[list[GraspPose], list[Rejected]]:
         """Vertical, then tilted, then flush; the fits and the rejections."""
         n = len(self.passed)
         vertical = self.place(np.arange(n), np.zeros(n))
-        fits: dict[int, Validated] = {}
+        fits: dict[int, GraspPose] = {}
         for i in np.flatnonzero(vertical.codes == FIT_OK).tolist():
             fits[i] = self._validated(i, vertical, i, 0.0, GraspKind.NORMAL)
         failing = np.flatnonzero(vertical.codes != FIT_OK)
         tips_out = self.fit.tips_outside(vertical.T[failing], self.opening[failing])
         self._tilt(failing[~tips_out], fits)
         self._flush(failing[tips_out], vertical, fits)
-        ok: list[Validated] = []
+        ok: list[GraspPose] = []
         rejected: list[Rejected] = []
         for i, (rect, _, _) in enumerate(self.passed):
             if i in fits:
@@ -164,17 +144,16 @@ class HandPlacer:
 
     def _validated(
         self, i: int, placed: Placed, k: int, tilt: float, kind: GraspKind, opening: float | None = None
-    ) -> Validated:
+    ) -> GraspPose:
         rect, region, _ = self.passed[i]
         width = float(self.opening[i]) if opening is None else opening
         depth = float(max(placed.depth[k], 0.0))
-        return Validated(
-            rect, width, depth, region, placed.T[k, :3, 3].copy(), float(self.yaw[i]), tilt, kind
-        )
+        T = placed.T[k, :3, 3].copy()
+        return GraspPose(T, float(self.yaw[i]), width, depth, region.height, 0.0, rect, tilt, kind)
 
-    def _tilt(self, candidates: npt.NDArray[np.intp], fits: dict[int, Validated]) -> None:
+    def _tilt(self, candidates: npt.NDArray[np.intp], fits: dict[int, GraspPose]) -> None:
         """The tilt search for regions no vertical grasp fits (module docstring, 2)."""
-        held = {v.region.label for v in fits.values()}
+        held = {v.rect.region for v in fits.values()}
         waiting: dict[int, list[int]] = {}
         for i in candidates.tolist():
             label = int(self.region[i])
@@ -200,7 +179,7 @@ class HandPlacer:
                     int(rows[row]), placed, k, float(tilt[k]), GraspKind.TILTED
                 )
 
-    def _flush(self, candidates: npt.NDArray[np.intp], vertical: Placed, fits: dict[int, Validated]) -> None:
+    def _flush(self, candidates: npt.NDArray[np.intp], vertical: Placed, fits: dict[int, GraspPose]) -> None:
         """Flush grasps for candidates with a fingertip in a wall (module docstring, 3)."""
         bin_bounds, p = self.fit.bin, self.fit.params
         if bin_bounds is None or not len(candidates):

@@ -22,8 +22,8 @@ from core import RGBDFrame
 from perception.gripper import GripperGeometry
 from perception.hand_fit import STATIC_HEIGHT_M, HandFit
 from perception.lines import finger_samples, pixel_indices, read_pixels
-from perception.placement import HandPlacer, Validated
-from perception.types import GraspRect, Region, Reject, Rejected
+from perception.placement import HandPlacer
+from perception.types import GraspPose, GraspRect, Region, Reject, Rejected
 
 FloatArray = npt.NDArray[np.float64]
 MIN_APPROACH_M = 0.005
@@ -41,7 +41,7 @@ def validate(
     fit: HandFit,
     min_valid_fraction: float = 0.5,
     static: npt.NDArray[np.float32] | None = None,
-) -> tuple[list[Validated], list[Rejected]]:
+) -> tuple[list[GraspPose], list[Rejected]]:
     """Check every candidate; each rejection keeps its reason code and the measured value.
 
     ``static`` is the empty bin's depth (the background) where the bin is known in 3-D: then

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
+from pydantic import BaseModel
 
 from cell.bus_link import BusLink
 from cell.events import AttemptStarted, CellEvent, StateChanged
@@ -47,6 +48,12 @@ class _Wrapping:
     clock: Clock
     struck_t: float | None = None
     struck_wall: float | None = None
+    Params: ClassVar[type[BaseModel]] = StrictParams  # wrappers are built in code, never from config
+
+    def __init__(self, inner: Driver, clock: Clock) -> None:
+        super().__init__(inner.name)  # type: ignore[call-arg]  # the wrapped kind's Driver
+        self.inner, self.clock = inner, clock
+        self.fault: FaultSpec | None = None
 
     def strike(self) -> None:
         if self.struck_t is None:
@@ -70,12 +77,8 @@ class FaultyCamera(_Wrapping, Camera):
 
     inner: Camera
 
-    Params: ClassVar[type[StrictParams]] = StrictParams
-
     def __init__(self, inner: Camera, clock: Clock, seed: int = 0) -> None:
-        super().__init__(inner.name)
-        self.inner, self.clock = inner, clock
-        self.fault: FaultSpec | None = None
+        super().__init__(inner, clock)
         self.frames_left = 0
         self.last: RGBDFrame | None = None
         self.rng = np.random.default_rng(seed)
@@ -118,12 +121,8 @@ class FaultyArm(_Wrapping, Arm):
 
     inner: Arm
 
-    Params: ClassVar[type[StrictParams]] = StrictParams
-
     def __init__(self, inner: Arm, clock: Clock) -> None:
-        super().__init__(inner.name)
-        self.inner, self.clock = inner, clock
-        self.fault: FaultSpec | None = None
+        super().__init__(inner, clock)
         self.stop_times: list[tuple[float, float]] = []  # the controller's stop commands (sim, wall) [s]
         self._protective = False
 
@@ -180,12 +179,8 @@ class FaultyGripper(_Wrapping, Gripper):
 
     inner: Gripper
 
-    Params: ClassVar[type[StrictParams]] = StrictParams
-
     def __init__(self, inner: Gripper, clock: Clock) -> None:
-        super().__init__(inner.name)
-        self.inner, self.clock = inner, clock
-        self.fault: FaultSpec | None = None
+        super().__init__(inner, clock)
         self.width_offset_m = 0.0
 
     def inject(self, fault: FaultSpec) -> None:
