@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -127,8 +128,34 @@ def region_gone(
 
 VANISHED_FRACTION = 0.6  # a region this much uncovered in the next frame has left its place
 
+# Regions of one object (a compound part split by its colours) meet on one surface: along their
+# shared boundary their heights agree. Each side is read in a band this deep (2 px, about 3 mm at
+# 0.75 m): deep enough to outvote noisy and mixed edge pixels, shallow enough that a surface
+# tilted across the boundary stays within the step below (up to about 50 degrees).
+JOIN_BAND_PX = 2
+# Largest height step [m] between the two bands that is still one surface: a Kinect's depth
+# steps by about 1.7 mm (quantisation) at 0.75 m and 2.8 mm at 0.95 m, over noise of 1.5-2 mm
+# that the bands' medians average out. A lower box against a taller one steps more: by their
+# height difference where the taller top hides the other's edge, and where its side shows, by
+# that wall's rise over the ~2 px between the bands' medians, about 2.6 mm / tan(view angle):
+# >= 8 mm for walls seen within 17 degrees of the optical axis (the corners of the UR5 pick bin).
+JOIN_STEP_M = 0.004
+MIN_SHARED_PX = 5  # a shorter shared boundary (a corner touching a corner) joins nothing [px]
+# A region that left touching the picked object and smaller than this share of it is a piece of
+# it seen apart (a mug's handle, a lower part of a mesh), not a second object: the smallest
+# object a gripper holds is far larger than such a piece next to the one it held.
+PIECE_SHARE = 0.25
+# Smaller than any object a suite draws or a parallel gripper holds alone (the smallest, 10 x 35 mm,
+# covers 3.5 cm^2): a region under this that vanished is a fleck, not an object that left [m^2].
+MIN_OBJECT_M2 = 2e-4
+NOMINAL_FX_PX = 589.3  # the Kinect v1's focal length [px], where a caller gives none
+PIECE_GAP_PX = 4
+KERNEL_3X3 = np.ones((3, 3), np.uint8)
+JOIN_BAND_KERNEL = np.ones((2 * JOIN_BAND_PX + 1, 2 * JOIN_BAND_PX + 1), np.uint8)
+
 
 def _region_masks(regions: list[Region], shape: tuple[int, int]) -> npt.NDArray[np.bool_]:
+    """(H, W) pixels covered by any of ``regions``."""
     covered = np.zeros(shape, dtype=bool)
     for r in regions:
         x, y, w, h = r.bbox
@@ -136,26 +163,157 @@ def _region_masks(regions: list[Region], shape: tuple[int, int]) -> npt.NDArray[
     return covered
 
 
-def objects_gone(before: Detection, after: Detection, grasped: int, shape: tuple[int, int]) -> int:
-    """How many objects left the bin between two frames, the grasped region (label) included.
+def _near(a: Region, b: Region) -> bool:
+    """Do regions ``a`` and ``b`` come within ``PIECE_GAP_PX`` of each other in the image (the
+    segmentation's cut between the parts of one object is a few pixels wide)?"""
+    ax, ay, aw, ah = a.bbox
+    bx, by, bw, bh = b.bbox
+    g = PIECE_GAP_PX
+    x0, y0 = min(ax, bx) - g, min(ay, by) - g
+    x1, y1 = max(ax + aw, bx + bw) + g, max(ay + ah, by + bh) + g
+    ma, mb = (np.zeros((y1 - y0, x1 - x0), np.uint8) for _ in range(2))
+    ma[ay - y0 : ay - y0 + ah, ax - x0 : ax - x0 + aw] = a.mask
+    mb[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = b.mask
+    grown = np.asarray(cv2.dilate(mb, np.ones((2 * g + 1, 2 * g + 1), np.uint8)), dtype=np.uint8)
+    return bool(np.count_nonzero(ma & grown))
+
+
+def _one_surface(a: Region, b: Region, height: npt.NDArray[np.float32]) -> bool:
+    """Do regions ``a`` and ``b`` touch in the image and meet at one height along their shared
+    boundary? ``height`` (H, W) is height above the background [m], NaN where unknown."""
+    ax, ay, aw, ah = a.bbox
+    bx, by, bw, bh = b.bbox
+    pad = JOIN_BAND_PX + 1
+    x0, y0 = max(min(ax, bx) - pad, 0), max(min(ay, by) - pad, 0)
+    x1 = min(max(ax + aw, bx + bw) + pad, height.shape[1])
+    y1 = min(max(ay + ah, by + bh) + pad, height.shape[0])
+    if x0 >= x1 or y0 >= y1:
+        return False
+    masks = []
+    for r in (a, b):  # each region's mask in the window around both, as bytes for OpenCV
+        m = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        x, y, w, h = r.bbox
+        m[y - y0 : y - y0 + h, x - x0 : x - x0 + w] = r.mask
+        masks.append(m)
+    ma, mb = masks
+    if np.count_nonzero(ma & cv2.dilate(mb, KERNEL_3X3)) < MIN_SHARED_PX:
+        return False  # not neighbours, or only at a corner
+    window = height[y0:y1, x0:x1]
+    levels = []
+    for m, other in ((ma, mb), (mb, ma)):
+        band = window[(m & cv2.dilate(other, JOIN_BAND_KERNEL)).view(bool)]
+        band = band[np.isfinite(band)]
+        if band.size < MIN_SHARED_PX:
+            return False  # no depth to show one surface (a shadow along the boundary)
+        levels.append(float(np.median(band)))
+    return abs(levels[0] - levels[1]) <= JOIN_STEP_M
+
+
+def _objects(regions: list[Region], height: npt.NDArray[np.float32]) -> list[list[Region]]:
+    """``regions`` grouped into objects: regions that meet on one surface
+    (:func:`_one_surface`), directly or through others of ``regions``, are one object."""
+    root = list(range(len(regions)))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for i, j in itertools.combinations(range(len(regions)), 2):
+        if find(i) != find(j) and _one_surface(regions[i], regions[j], height):
+            root[find(i)] = find(j)
+    groups: dict[int, list[Region]] = {}
+    for i, r in enumerate(regions):
+        groups.setdefault(find(i), []).append(r)
+    return list(groups.values())
+
+
+def objects_gone(
+    before: Detection,
+    after: Detection,
+    grasped: int,
+    shape: tuple[int, int],
+    height_before: npt.NDArray[np.float32] | None = None,
+    height_after: npt.NDArray[np.float32] | None = None,
+    fx_px: float = NOMINAL_FX_PX,
+) -> int:
+    """How many objects left the bin between two frames, the grasped region's (label) included.
 
     Region counts mislead (an object split in two by its colours, two touching ones read as one,
     a pushed neighbour): here another region counts as gone only when most of it is uncovered in
-    the next frame *and* the foreground really shrank by that much beyond the grasped region, so a
-    neighbour that was merely pushed or re-segmented does not make a multi-object pick.
+    the next frame *and* the foreground really shrank by that much beyond the grasped object —
+    by its volume under the surface depth sees, where the heights are given (a neighbour that
+    slid into the gap, toppled or was re-segmented keeps its volume), else by its area — so a
+    neighbour that was merely pushed does not make a multi-object pick. Regions that left and
+    meet on one surface in the frame before (:func:`_objects`) are one object: a compound part
+    split by its colours counts once, two touching objects at different heights twice; a region
+    that left touching the picked object and under ``PIECE_SHARE`` of its size is a piece of it.
+
+    Args:
+        before: Detection of the frame the grasp was chosen in.
+        after: Detection of the frame after the pick.
+        grasped: Label of the grasped region in ``before``.
+        shape: (H, W) of the frames [px].
+        height_before: (H, W) height above the background of the frame before [m] (background
+            depth minus depth, NaN where unknown); without it every region is its own object.
+        height_after: The same of the frame after; with both, the shrink is measured in volume.
+        fx_px: The camera's focal length [px], for the regions' areas in square metres.
     """
     covered_after = _region_masks(after.regions, shape)
-    area_before = sum(r.area for r in before.regions)
-    area_after = int(covered_after.sum())
-    grasped_area = next((r.area for r in before.regions if r.label == grasped), 0)
-    shrink_beyond_grasped = area_before - area_after - grasped_area
-    gone = 1
-    for r in before.regions:
-        if r.label == grasped:
-            continue
+    if height_before is not None and height_after is not None:
+
+        def size(regions: list[Region]) -> float:
+            return _volume(regions, height_before)
+
+        size_after = _volume(after.regions, height_after)
+    else:
+
+        def size(regions: list[Region]) -> float:
+            return float(sum(r.area for r in regions))
+
+        size_after = float(covered_after.sum())
+
+    def vanished(r: Region) -> bool:
         x, y, w, h = r.bbox
         uncovered = float((r.mask & ~covered_after[y : y + h, x : x + w]).sum()) / max(r.area, 1)
-        if uncovered >= VANISHED_FRACTION and shrink_beyond_grasped >= VANISHED_FRACTION * r.area:
+        return uncovered >= VANISHED_FRACTION
+
+    left = [r for r in before.regions if r.label == grasped or vanished(r)]
+    objects = [[r] for r in left] if height_before is None else _objects(left, height_before)
+    picked = next((o for o in objects if any(r.label == grasped for r in o)), [])
+    if height_before is not None:  # small pieces that left touching the picked object are of it
+        pieces = [
+            o
+            for o in objects
+            if o is not picked
+            and sum(r.area for r in o) < PIECE_SHARE * sum(r.area for r in picked)
+            and any(_near(r, q) for r in o for q in picked)
+        ]
+        picked = picked + [r for o in pieces for r in o]
+        objects = [o for o in objects if not any(o is p for p in pieces) and o is not picked] + [picked]
+    shrink_beyond_picked = size(before.regions) - size_after - size(picked)
+    gone = 1
+    for obj in objects:
+        if obj is picked or sum(_area_m2(r, fx_px) for r in obj) < MIN_OBJECT_M2:
+            continue  # a fleck (segmentation flicker, a speck of noise) is no object
+        if shrink_beyond_picked >= VANISHED_FRACTION * size(obj):
             gone += 1
-            shrink_beyond_grasped -= r.area
+            shrink_beyond_picked -= size(obj)
     return gone
+
+
+def _area_m2(region: Region, fx: float) -> float:
+    """``region``'s area at its top's depth [m^2] (pixels x (depth / focal length)^2)."""
+    return region.area * (region.top_depth / fx) ** 2
+
+
+def _volume(regions: list[Region], height: npt.NDArray[np.float32]) -> float:
+    """Sum of the height above the background [m] over the regions' pixels (unknown depth and
+    dips below the background count 0): their volume under the surface depth sees, in m x px."""
+    total = 0.0
+    for r in regions:
+        x, y, w, h = r.bbox
+        values = height[y : y + h, x : x + w][r.mask]
+        total += float(np.nansum(np.clip(values, 0.0, None)))
+    return total

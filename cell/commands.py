@@ -146,7 +146,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
     def on_scene(result: dict[str, Any], done: int, total: int) -> None:
         attempts = result["attempts"]
-        ok = sum(a["success"] for a in attempts)
+        ok = sum(a["success"] for a in attempts if a.get("action", "grasp") != "push")
+        pushes = sum(1 for a in attempts if a.get("action") == "push")
         state = "cleared" if result["cleared"] else f"{result['left']} left"
         injected = (
             f"{result['injected']['name']}: ends {result['injected']['state']}, "
@@ -155,7 +156,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         )
         console.print(
             f"[{done:>3}/{total}] {result['robot']:<6} seed {result['seed']:>5}: {injected}"
-            f"{ok}/{len(attempts)} attempts ok, {result['placed']}/{result['objects']} placed, {state}"
+            f"{ok}/{len(attempts) - pushes} grasps ok, {pushes} pushes, "
+            f"{result['placed']}/{result['objects']} placed, {state}"
             + (f", fault: {result['fault']}" if result["fault"] else "")
         )
 

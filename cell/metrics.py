@@ -1,7 +1,11 @@
 """Session metrics, recomputed from the journal alone (definitions: docs/metrics.md, from the thesis).
 
-- success-rate = successful attempts / attempts (a scene with no feasible grasp is a failed
-  attempt; multi-object picks and picks with collision are failures);
+- success-rate = successful grasp attempts / grasp attempts (a frame where nothing could be
+  planned is a failed grasp attempt; multi-object picks and picks with collision are failures);
+  pushes are not grasps;
+- action efficiency = objects picked / attempts of every kind (grasps, pushes, frames where
+  nothing could be done), as VPG reports it;
+- pushes per scene, and push effectiveness = pushes that moved their object / pushes;
 - completion-rate = scenes cleared / scenes (cleared: the background model sees no object region);
 - declutter rate = objects removed / objects present, when a scene's true object count was
   journaled by the sim runner after the scene (``scene_truth``); the controller never knows it;
@@ -26,6 +30,11 @@ class SessionMetrics:
     attempts: int
     successes: int
     success_rate: float | None
+    grasp_attempts: int
+    action_efficiency: float | None
+    pushes: int
+    pushes_per_scene: float | None
+    push_effectiveness: float | None
     scenes: int
     scenes_cleared: int
     completion_rate: float | None
@@ -59,9 +68,11 @@ def _p95(xs: list[float]) -> float | None:
 def compute_metrics(records: list[dict[str, Any]]) -> SessionMetrics:
     """Metrics of every attempt and scene in ``records`` (journal lines)."""
     attempts = [r for r in records if r.get("kind") == "attempt"]
+    grasps = [a for a in attempts if a.get("action", "grasp") != "push"]
+    pushes = [a for a in attempts if a.get("action") == "push"]
     scenes = [r for r in records if r.get("kind") == "scene_end"]
     truths = {r["scene"]: r for r in records if r.get("kind") == "scene_truth"}
-    successes = sum(1 for a in attempts if a["success"])
+    successes = sum(1 for a in grasps if a["success"])
     cycles = [a["cycle_s"] for a in attempts if a.get("cycle_s", 0) > 0]
     perception = [a["perception_ms"] for a in attempts if a.get("perception_ms", 0) > 0]
     waits = [a["wait_s"] for a in attempts]
@@ -72,7 +83,12 @@ def compute_metrics(records: list[dict[str, Any]]) -> SessionMetrics:
     return SessionMetrics(
         attempts=len(attempts),
         successes=successes,
-        success_rate=_ratio(successes, len(attempts)),
+        success_rate=_ratio(successes, len(grasps)),
+        grasp_attempts=len(grasps),
+        action_efficiency=_ratio(successes, len(attempts)),
+        pushes=len(pushes),
+        pushes_per_scene=_ratio(len(pushes), len(scenes)),
+        push_effectiveness=_ratio(sum(1 for a in pushes if a["success"]), len(pushes)),
         scenes=len(scenes),
         scenes_cleared=sum(1 for s in scenes if s["cleared"]),
         completion_rate=_ratio(sum(1 for s in scenes if s["cleared"]), len(scenes)),

@@ -53,7 +53,9 @@ def print_metrics(title: str, m: SessionMetrics) -> None:
     table.add_column("value", justify="right")
     rows = [
         ("attempts / successes", f"{m.attempts} / {m.successes}"),
-        ("success-rate", _fmt(m.success_rate, pct=True)),
+        ("grasp success-rate", _fmt(m.success_rate, pct=True)),
+        ("action efficiency", _fmt(m.action_efficiency, pct=True)),
+        ("pushes (moved)", f"{m.pushes} ({_fmt(m.push_effectiveness, pct=True)})"),
         ("scenes cleared", f"{m.scenes_cleared} / {m.scenes}"),
         ("completion-rate", _fmt(m.completion_rate, pct=True)),
         ("declutter rate (sim truth)", _fmt(m.declutter_rate, pct=True)),

@@ -30,6 +30,9 @@ class AttemptRecord:
         rejected: Validation reason -> candidates it rejected.
         windows: Wall-clock [start, end] of overlapping work (transfer, next perception) [s].
         recovery: The recovery skills run after a failure, in order.
+        action: ``grasp`` (a pick, or none could be planned) or ``push``.
+        rung: The escalation ladder's rung that chose the action (``controller.recovery.ladder``).
+        push: The push (JSON form) of a push action; its ``success`` is that its target moved.
     """
 
     index: int
@@ -48,6 +51,9 @@ class AttemptRecord:
     windows: dict[str, list[float]] = field(default_factory=dict)
     t_start: float = 0.0
     recovery: list[str] = field(default_factory=list)
+    action: str = "grasp"
+    rung: str = ""
+    push: dict[str, Any] | None = None
 
     def as_json(self) -> dict[str, Any]:
         out = asdict(self)

@@ -53,3 +53,10 @@ gripper:
   host: 192.168.1.10                # the Robotiq URCap serves port 63352 on the UR controller
   max_width_m: 0.085
 
+
+# A wall drag (perception/push.py) presses the closed fingertips a few millimetres into an
+# object's top: a stiff, position-controlled arm should not do that on hardware unless its
+# pads or a force mode give, so it is off here; floor-level pushes stay on (docs/controller.md).
+perception:
+  push:
+    drag_press_m: 0.0

@@ -55,3 +55,10 @@ motion:
 
 controller:
   arm_radius_m: 0.08                # YuMi's links are thick for its size
+
+# A wall drag (perception/push.py) presses the closed fingertips a few millimetres into an
+# object's top: a stiff, position-controlled arm should not do that on hardware unless its
+# pads or a force mode give, so it is off here; floor-level pushes stay on (docs/controller.md).
+perception:
+  push:
+    drag_press_m: 0.0

@@ -12,7 +12,8 @@ class FailureKind(enum.StrEnum):
     sensors showed), and counted by the metrics; the value is what the journal records.
     """
 
-    NO_FEASIBLE_GRASP = "no_feasible_grasp"  # no validated grasp in the frame
+    NO_FEASIBLE_GRASP = "no_feasible_grasp"  # no validated grasp in the frame (and no push either)
+    PUSH_NO_EFFECT = "push_no_effect"  # a push's target did not move (the next frame's depth)
     UNREACHABLE = "unreachable"  # IK or joint limits refuse every candidate
     PLAN_COLLISION = "plan_collision"  # every plan puts the robot into the cell model
     EMPTY_GRASP = "empty_grasp"  # the fingers closed on nothing

@@ -22,6 +22,7 @@ class StepName(enum.StrEnum):
     RELEASE = "release"
     RETREAT = "retreat"  # joint move back to observe
     RETREAT_OUT = "retreat_out"  # the rest of the retreat, once the arm left the camera's view
+    PUSH = "push"  # a push: straight along the floor (plan: close, pregrasp, approach, push, lift, retreat)
 
 
 class Phase(enum.StrEnum):
@@ -46,6 +47,7 @@ PHASE_OF_STEP: dict[StepName, Phase] = {
     StepName.RELEASE: Phase.PLACE,
     StepName.RETREAT: Phase.RETREAT,
     StepName.RETREAT_OUT: Phase.RETREAT,
+    StepName.PUSH: Phase.APPROACH,  # a push runs in its own state (``pushing``), not in these phases
 }
 
 # The second half of a step cut where the arm leaves the camera's view.

@@ -178,11 +178,75 @@ def plan_pick(
         grasp_yaw=yaw,
         T_grasp=T_grasp,
     )
+    _check_plan(collision, plan, spec.gripper.max_width_m, width, params)
+    return plan
+
+
+def _check_plan(
+    collision: CellCollisionModel | None, plan: PickPlan, open_m: float, width_m: float, params: PlanParams
+) -> None:
+    """Every step against the cell model, the fingers at ``width_m`` until the release and
+    ``open_m`` from it on."""
     if collision is not None:
         for step in plan.steps:
             if step.name in OPEN_AFTER:
-                collision.set_opening(spec.gripper.max_width_m, margin=False)
+                collision.set_opening(open_m, margin=False)
             else:
-                collision.set_opening(width)
+                collision.set_opening(width_m)
             check_collisions(collision, step, params.collision_step_s)
+
+
+def plan_push(
+    kin: ArmKinematics,
+    collision: CellCollisionModel | None,
+    q_start: FloatArray,
+    T_start: FloatArray,
+    end_position: FloatArray,
+    params: PlanParams | None = None,
+) -> PickPlan:
+    """A linear push, checked: close the fingers, joint move to the pre-grasp distance back along
+    the hand's approach axis, straight in to ``T_start`` (4, 4; the TCP at push height, vertical or
+    tilted), straight to ``end_position`` (3,) [m], straight back out along the approach axis, joint
+    move back to observe.
+
+    The fingers are closed throughout (the collision model's fingers at the closed width plus
+    the hand's margin); the push line runs at half the line speed.
+
+    Raises:
+        Unreachable, LimitViolation, PlanCollision: The first check that fails.
+    """
+    params = params or PlanParams()
+    spec, dt, scale = kin.spec, params.control_dt_s, params.speed_scale
+    joints = spec.arm_joints
+    observe = np.array(spec.observe)
+    seeds = [np.array(spec.home), observe]
+    up = -params.pregrasp_height_m * T_start[:3, 2]  # back along the approach
+    T_above = T_start.copy()
+    T_above[:3, 3] = T_start[:3, 3] + up
+    q_above, T_above = solve_grasp(kin, T_above, np.array(spec.home), seeds)
+    T_down, T_end = T_above.copy(), T_above.copy()
+    T_down[:3, 3], T_end[:3, 3] = T_start[:3, 3], end_position
+    T_rise = T_end.copy()
+    T_rise[:3, 3] = end_position + up
+    speed, accel = params.line_speed_m_s, params.line_accel_m_s2
+    down = cartesian_line(kin, q_above, T_above, T_down, dt, speed, accel, "approach")
+    push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, accel, "push")
+    rise = cartesian_line(kin, push.positions[-1], T_end, T_rise, dt, speed, accel, "lift")
+    closed = spec.gripper.closed_width_m
+    plan = PickPlan(
+        steps=[
+            Step(StepName.CLOSE, gripper="close"),
+            Step(StepName.PREGRASP, joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")),
+            Step(StepName.APPROACH, down),
+            Step(StepName.PUSH, push),
+            Step(StepName.LIFT, rise),
+            Step(
+                StepName.RETREAT,
+                joint_move(rise.positions[-1], observe, kin.limits, joints, dt, scale, "retreat"),
+            ),
+        ],
+        grasp_yaw=float(np.arctan2(T_down[1, 0], T_down[0, 0])),
+        T_grasp=T_down,
+    )
+    _check_plan(collision, plan, closed, closed, params)
     return plan

@@ -11,7 +11,7 @@ import numpy.typing as npt
 
 from core import CameraIntrinsics
 from core.transforms import transform_points
-from perception.types import GraspPose, GraspRect
+from perception.types import GraspPose, GraspRect, Region
 
 FloatArray = npt.NDArray[np.float64]
 UNDISTORT_ITERATIONS = 8
@@ -129,3 +129,9 @@ def box_footprint_mask(
         hull = cv2.convexHull(np.round(uv).astype(np.int32))
         cv2.fillConvexPoly(mask, hull, 1)
     return mask.astype(bool)
+
+
+def region_place(region: Region, T_world_camera: FloatArray, K: CameraIntrinsics) -> FloatArray:
+    """(3,) where ``region``'s object is, world [m]: its centroid deprojected at its top's depth."""
+    uv = np.array(region.centroid, dtype=float)
+    return np.asarray(transform_points(T_world_camera, deproject(uv, region.top_depth, K)))

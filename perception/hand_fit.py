@@ -4,7 +4,8 @@ Two checks of the one gripper model (:class:`core.gripper.HandModel`, at the gra
 plus its margin, swept along the approach):
 
 - **the bin** (walls and floor from the cell layout, not from depth): every part of the hand
-  below the walls' rim must lie inside the bin's inner volume, ``wall_margin_m`` off each wall.
+  below the walls' rim (and ``wall_margin_m`` above it) must lie inside the bin's inner volume,
+  ``wall_margin_m`` off each wall.
   A box is clipped at the rim plane and the clipped polytope's vertices (the box corners below
   the rim and the edges' crossings of it) are tested against the inner rectangle: exact for a
   box against the convex inner volume, and a few array operations for all grasps at once.
@@ -137,7 +138,7 @@ class HandFit:
         extent = np.matmul(self._halves, np.abs(R).transpose(0, 2, 1))  # (N, 3, 3) half sizes, world
         m = self.params.wall_margin_m if margin_m is None else margin_m
         lo, hi = centre - extent, centre + extent
-        clear = (lo[..., 2] >= self.bin.rim_z) | (
+        clear = (lo[..., 2] >= self.bin.rim_z + m) | (
             (lo[..., 0] >= self.bin.lo[0] + m)
             & (lo[..., 1] >= self.bin.lo[1] + m)
             & (hi[..., 0] <= self.bin.hi[0] - m)
@@ -154,7 +155,7 @@ class HandFit:
         assert self.bin is not None
         offsets = np.matmul(self._halves[:, None, :] * CORNER_SIGNS, R[:, None].transpose(0, 1, 3, 2))
         world = centre[:, :, None, :] + offsets  # (M, 3, 8, 3)
-        rim = self.bin.rim_z
+        rim = self.bin.rim_z + margin_m  # the margin above the rim too: the wall's top is a wall
         below = world[..., 2] < rim
         bad = below & ~self._inside(world, margin_m)
         a, b = world[:, :, EDGES[:, 0]], world[:, :, EDGES[:, 1]]  # (M, 3, 12, 3)

@@ -25,6 +25,7 @@ from perception.background import BackgroundError, BackgroundModel, BackgroundPa
 from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
 from perception.gripper import GraspParams, GripperGeometry
 from perception.hand_fit import BinBounds, HandFit
+from perception.push import PushParams
 from perception.regions import find_regions
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut, foreground_box
@@ -39,6 +40,7 @@ class PerceptionParams(StrictParams):
     segmentation: SegmentationParams = SegmentationParams()
     candidates: CandidateParams = CandidateParams()
     grasp: GraspParams = GraspParams()
+    push: PushParams = PushParams()
     scorer: Literal["heuristic", "random", "cnn", "cnn+heuristic"] = Field(
         "cnn", description="cnn: seed 000's network (shipped weights); heuristic: the thesis's score"
     )

@@ -3,9 +3,19 @@
 from __future__ import annotations
 
 from cell.controller_params import ControllerParams
-from cell.executive.registry import recovery_chains
+from cell.executive.registry import ladder_rungs, recovery_chains
 from cell.executive.skill import Skill
-from cell.executive.skills import Calibrate, Capture, Detect, ExecutePhase, Hold, PlanPick, Recover, Verify
+from cell.executive.skills import (
+    Calibrate,
+    Capture,
+    Detect,
+    ExecutePhase,
+    ExecutePush,
+    Hold,
+    PlanPick,
+    Recover,
+    Verify,
+)
 from cell.executive.table import EXECUTING_STATE, State
 
 
@@ -16,7 +26,8 @@ def bind_skills(params: ControllerParams) -> dict[State, Skill]:
         State.CAPTURING: Capture(),
         State.DETECTING: Detect(),
         State.VERIFYING: Verify(),
-        State.PLANNING: PlanPick(),
+        State.PLANNING: PlanPick(ladder_rungs(params.ladder)),
+        State.PUSHING: ExecutePush(),
         **{state: ExecutePhase(phase) for phase, state in EXECUTING_STATE.items()},
         State.RECOVERING: Recover(recovery_chains(params.recovery)),
         State.PAUSED: Hold(),

@@ -12,13 +12,18 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 
+import numpy as np
+import numpy.typing as npt
+
 from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
+from cell.executive.memory import Failure, FailureMemory
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
 from core import CellError, FailureKind, RGBDFrame, StepName
 from motion.plan import PickPlan, Step
-from perception.types import Detection, GraspPose
+from perception.push import Push
+from perception.types import Detection, GraspPose, Region
 
 
 @dataclass(frozen=True)
@@ -53,13 +58,20 @@ class PerceptionJob:
 
 
 @dataclass
-class FailureMemory:
-    """Grasps that failed in this scene; perception skips grasps near them (``avoid``)."""
+class Target:
+    """One object of the frame the escalation ladder acts on (:mod:`cell.executive.skills.ladder`).
 
-    grasps: list[GraspPose] = field(default_factory=list)
+    Attributes:
+        region: Its region in the frame.
+        place: (3,) where it is, world [m] (:func:`perception.geometry.region_place`).
+        grasps: Its validated grasps, best first (those near remembered failures already skipped).
+        failures: The remembered failures on it.
+    """
 
-    def add(self, *grasps: GraspPose) -> None:
-        self.grasps.extend(grasps)
+    region: Region
+    place: npt.NDArray[np.float64]
+    grasps: list[GraspPose]
+    failures: list[Failure] = field(default_factory=list)
 
 
 @dataclass
@@ -72,13 +84,20 @@ class Attempt:
         capture_at: The step before which the next frame is captured during the motion (None:
             capture with the arm back at observe).
         held_before_release: The gripper still held something when the arm reached the place bin.
-        recovery: Names of the recovery skills run after a failure, in order.
+        target: The object the attempt acts on (None until the ladder chose one).
+        push: The push, for a push action.
+        refusals: The planner's refusals of this attempt (failure kind, reason), in order.
+        grasps_tried: Grasps planned so far in this attempt (``controller.grasp_tries`` bounds it).
     """
 
     record: AttemptRecord
     perceived: Perceived
     grasp: GraspPose | None = None
     plan: PickPlan | None = None
+    target: Target | None = None
+    push: Push | None = None
+    refusals: list[tuple[FailureKind, str]] = field(default_factory=list)
+    grasps_tried: int = 0
     steps: list[Step] = field(default_factory=list)
     capture_at: StepName | None = None
     held_before_release: bool = False
@@ -102,6 +121,8 @@ class SceneContext:
         attempts: Attempts begun in this scene.
         consecutive_failures: Failed attempts since the last success (the stop rule counts them).
         empty_frames: Frames in a row that showed no object.
+        pushes: Pushes begun in this scene (``controller.max_pushes_per_scene`` bounds them).
+        target: The object the ladder's rung is asked about (set while planning).
     """
 
     scene: int
@@ -117,6 +138,8 @@ class SceneContext:
     consecutive_failures: int = 0
     empty_frames: int = 0
     cleared: bool = False
+    pushes: int = 0
+    target: Target | None = None
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""
@@ -126,6 +149,17 @@ class SceneContext:
         attempt.record.failure, attempt.record.detail = kind, detail
         attempt.record.cycle_s = now - attempt.record.t_start
         return attempt.record
+
+    def remember_failure(self, attempt: Attempt) -> None:
+        """The attempt's action failed on its object: the memory keeps it while the depth there
+        stays unchanged (an attempt that acted on no object leaves nothing to remember)."""
+        target = attempt.target
+        if target is None or (attempt.grasp is None and attempt.push is None):
+            return
+        grasp = attempt.grasp
+        source = "push" if grasp is None else f"{grasp.rect.source}/{grasp.kind.value}"
+        frame = attempt.perceived.frame
+        self.memory.add(target.place, target.region, frame.depth, frame.intrinsics.fx, grasp, source)
 
     def current_attempt(self) -> Attempt:
         """Raises:

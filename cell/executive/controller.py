@@ -33,6 +33,7 @@ from cell.executive.bindings import bind_skills
 from cell.executive.commands import CommandInbox
 from cell.executive.context import SceneContext, SkillContext
 from cell.executive.machine import build_machine
+from cell.executive.memory import FailureMemory
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill, SkillRun
 from cell.executive.table import (
@@ -160,7 +161,8 @@ class Controller:
         if not self.takes_scenes:
             await self._settled()
             return self._halt or ENDING_OF_STATE[State(self.state)]
-        context = self.scene = SceneContext(scene, self.rig.now())
+        memory = FailureMemory(self.rig.params.memory_change_m)
+        context = self.scene = SceneContext(scene, self.rig.now(), memory=memory)
         self.events.emit(SceneStarted(scene, context.t_start))
         try:
             await self._guarded(self._fire(Command.START))

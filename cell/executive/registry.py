@@ -1,8 +1,9 @@
 """Skills by name, for the config's ``controller.recovery``.
 
-A name is a built-in skill (``open_gripper``, ``retract``, ``return_to_observe``), a skill another
-package registers in the ``pickcell.skills`` entry-point group, or ``package.module:Class`` for a
-skill class of your own. A skill class is built without arguments.
+A name is a built-in skill (``open_gripper``, ``retract``, ``return_to_observe``; the ladder's
+rungs ``grasp``, ``grasp_other``, ``push``, ``leave``), a skill another package registers in the
+``pickcell.skills`` entry-point group, or ``package.module:Class`` for a skill class of your own.
+A skill class is built without arguments.
 """
 
 from __future__ import annotations
@@ -11,12 +12,15 @@ import importlib
 import importlib.metadata
 from collections.abc import Mapping, Sequence
 
+from cell.controller_params import RecoveryKey
 from cell.executive.skill import Skill
+from cell.executive.skills.ladder import RUNGS, Rung
 from cell.executive.skills.recover import OpenGripper, Retract, ReturnToObserve
 from core import FailureKind
 
 ENTRY_POINT_GROUP = "pickcell.skills"
 BUILT_IN: dict[str, type[Skill]] = {s.name: s for s in (OpenGripper, Retract, ReturnToObserve)}
+BUILT_IN.update({r.name: r for r in RUNGS})
 
 
 def skill_class(name: str) -> type[Skill]:
@@ -50,7 +54,27 @@ def skill_class(name: str) -> type[Skill]:
 
 
 def recovery_chains(
-    config: Mapping[FailureKind, Sequence[str]],
+    config: Mapping[RecoveryKey, Sequence[str]],
 ) -> dict[FailureKind, list[tuple[str, Skill]]]:
-    """Each failure kind's recovery skills as (the config's name, the skill), in order."""
-    return {kind: [(name, skill_class(name)()) for name in names] for kind, names in config.items()}
+    """Each failure kind's recovery skills as (the config's name, the skill), in order (the
+    ``ladder`` entry is not a failure kind: :func:`ladder_rungs`)."""
+    return {
+        kind: [(name, skill_class(name)()) for name in names]
+        for kind, names in config.items()
+        if isinstance(kind, FailureKind)
+    }
+
+
+def ladder_rungs(names: Sequence[str]) -> list[tuple[str, Rung]]:
+    """The escalation ladder's rungs as (the config's name, the rung), first rung first.
+
+    Raises:
+        ValueError: A name is not a rung (the config's validation already refuses it).
+    """
+    rungs = []
+    for name in names:
+        rung = skill_class(name)()
+        if not isinstance(rung, Rung):
+            raise ValueError(f"{name!r} is not a ladder rung")
+        rungs.append((name, rung))
+    return rungs

@@ -35,6 +35,7 @@ class State(enum.StrEnum):
     PLACE = "running_executing_place"
     RETREAT = "running_executing_retreat"
     RECOVERING = "running_recovering"
+    PUSHING = "running_pushing"
     PAUSED = "paused"
     DONE = "done"
     FAILED = "failed"
@@ -58,6 +59,8 @@ class Outcome(enum.StrEnum):
     GAVE_UP = "gave_up"  # the stop rule, or the attempt cap
     RECAPTURE = "recapture"  # the last frame was unusable: look again
     PLANNED = "planned"
+    PUSH_PLANNED = "push_planned"  # the ladder chose a push: execute it
+    PUSHED = "pushed"
     FAILED = "failed"  # the attempt failed (its kind is in the record): recover
     REACHED = "reached"
     CLOSED = "closed"
@@ -112,6 +115,8 @@ OUTCOME_TABLE: tuple[Row, ...] = (
     _row(State.VERIFYING, Outcome.GAVE_UP, State.FAILED),
     _row(State.VERIFYING, Outcome.RECAPTURE, State.CAPTURING),
     _row(State.PLANNING, Outcome.PLANNED, State.APPROACH),
+    _row(State.PLANNING, Outcome.PUSH_PLANNED, State.PUSHING),
+    _row(State.PUSHING, Outcome.PUSHED, State.CAPTURING),
     _row(State.PLANNING, Outcome.FAILED, State.RECOVERING),
     _row(State.APPROACH, Outcome.REACHED, State.GRASP),
     _row(State.GRASP, Outcome.CLOSED, State.LIFT),

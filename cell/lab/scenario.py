@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from cell.bus_link import BusLink
 from cell.config import CellConfig
 from cell.events import AttemptEnded, CellEvent, EventStream
@@ -22,16 +24,28 @@ if TYPE_CHECKING:  # the sim is imported only where a session has one
     from drivers.sim import SimWorld
 
 
+MOVED_M = 0.005  # an object whose position changed more than this in an attempt moved [m]
+MOVED_RAD = np.deg2rad(5.0)  # ... or that turned more than this [rad]
+
+
 def object_locations(world: SimWorld) -> dict[str, str]:
     """Where every object of the sim world is (ground truth: for scoring, never for deciding)."""
     return {o.name: o.location for o in world.ground_truth().objects()}
 
 
+def _moved(before: tuple[Any, Any], after: tuple[Any, Any]) -> bool:
+    """Did an object's (position [m], quaternion xyzw) change by more than ``MOVED_M`` or ``MOVED_RAD``?"""
+    turned = 2.0 * np.arccos(min(1.0, abs(float(np.dot(before[1], after[1])))))
+    return float(np.linalg.norm(after[0] - before[0])) > MOVED_M or turned > MOVED_RAD
+
+
 class TruthRecorder:
     """Journals ground truth beside the controller's own records, for scoring after the fact.
 
-    Per attempt (``attempt_truth``): which objects left the pick bin during it and which static
-    parts (table, bins, camera mount) the robot touched. Per scene (``scene_truth``): every
+    Per attempt (``attempt_truth``): which objects left the pick bin during it, which of those
+    still in it moved more than ``MOVED_M`` or turned more than ``MOVED_RAD`` (what a push is
+    scored by), and which static parts
+    (table, bins, camera mount) the robot touched. Per scene (``scene_truth``): every
     object's final location. The controller never reads any of it.
     """
 
@@ -39,27 +53,38 @@ class TruthRecorder:
         self.world = world
         self.journal = journal
         self.scene = -1
-        self._in_pick_bin: set[str] = set()
+        self._in_pick_bin: dict[str, Any] = {}  # name -> (position (3,) [m], quaternion xyzw)
 
     def _locations(self) -> dict[str, str]:
         return object_locations(self.world)
 
+    def _pick_bin(self) -> dict[str, Any]:
+        return {
+            o.name: (o.position, o.orientation)
+            for o in self.world.ground_truth().objects()
+            if o.location == "pick_bin"
+        }
+
     def scene_started(self, scene: int) -> None:
         self.scene = scene
-        self._in_pick_bin = {n for n, loc in self._locations().items() if loc == "pick_bin"}
+        self._in_pick_bin = self._pick_bin()
         self.world.watch_robot_contacts()
 
     def on_event(self, event: CellEvent) -> None:
         if not isinstance(event, AttemptEnded):
             return
-        now_in = {n for n, loc in self._locations().items() if loc == "pick_bin"}
-        left = sorted(self._in_pick_bin - now_in)
+        now_in = self._pick_bin()
+        left = sorted(set(self._in_pick_bin) - set(now_in))
+        moved = sorted(
+            n for n, pose in now_in.items() if n in self._in_pick_bin and _moved(self._in_pick_bin[n], pose)
+        )
         self._in_pick_bin = now_in
         self.journal.write(
             "attempt_truth",
             scene=self.scene,
             index=event.record.index,
             left_pick_bin=left,
+            moved=moved,
             contacts=self.world.take_robot_contacts(),
         )
 

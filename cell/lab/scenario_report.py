@@ -9,9 +9,10 @@ from rich.console import Console
 from rich.table import Table
 
 RATES: tuple[tuple[str, str], ...] = (
-    ("success_rate", "success"),
+    ("success_rate", "grasp success"),
     ("completion_rate", "completion"),
     ("declutter_rate", "declutter"),
+    ("action_efficiency", "action efficiency"),
 )
 
 
@@ -34,7 +35,16 @@ def print_report(report: dict[str, Any], console: Console) -> None:
     table = Table(
         title=f"{report['suite']} (scorer: {scorer}): {scenes} scenes per robot ({report['wall_s']} s)"
     )
-    for name in ("robot", "success [95 % CI]", "completion", "declutter", "picks/h", "perception p50 ms"):
+    for name in (
+        "robot",
+        "grasp success [95 % CI]",
+        "completion",
+        "declutter",
+        "action efficiency",
+        "pushes/scene (moved)",
+        "picks/h",
+        "perception p50 ms",
+    ):
         table.add_column(name, justify="left" if name == "robot" else "right")
     table.add_column("top failures")
     table.add_column("paper success / completion", justify="right")
@@ -45,9 +55,12 @@ def print_report(report: dict[str, Any], console: Console) -> None:
     for robot, row in report["robots"].items():
         kinds = ", ".join(f"{k} {v}" for k, v in list(row["failure_kinds"].items())[:3]) or "none"
         pph = row["picks_per_hour"]
+        moved = row.get("push_effectiveness") or {"value": None}
+        pushes = "-" if row.get("pushes_per_scene") is None else f"{row['pushes_per_scene']:.2f}"
         table.add_row(
             robot,
-            *(_rate_cell(row[key]) for key, _ in RATES),
+            *(_rate_cell(row[key]) if key in row else "-" for key, _ in RATES),
+            pushes if moved["value"] is None else f"{pushes} ({100 * moved['value']:.0f} %)",
             "-" if pph is None else f"{pph:.0f}",
             _ms(row["perception_ms_p50"]),
             kinds,
@@ -103,9 +116,14 @@ def plot_report(report: dict[str, Any], path: Path) -> None:
 
     robots = list(report["robots"])
     fig, (ax_rates, ax_fail) = plt.subplots(1, 2, figsize=(12, 4.5))
-    width = 0.8 / len(RATES)
     x = np.arange(len(robots))
-    for i, (key, label) in enumerate(RATES):
+    rates = [(key, label) for key, label in RATES if all(key in report["robots"][r] for r in robots)]
+    width = 0.8 / len(rates)
+
+    def offset(i: int) -> float:
+        return (i - (len(rates) - 1) / 2) * width
+
+    for i, (key, label) in enumerate(rates):
         values = [report["robots"][r][key]["value"] or 0.0 for r in robots]
         cis = [report["robots"][r][key]["ci95"] or [0.0, 0.0] for r in robots]
         err = np.array(
@@ -114,12 +132,12 @@ def plot_report(report: dict[str, Any], path: Path) -> None:
                 [max(0.0, hi - v) for v, (_, hi) in zip(values, cis, strict=True)],
             ]
         )
-        ax_rates.bar(x + (i - 1) * width, values, width, yerr=err, capsize=3, label=label)
+        ax_rates.bar(x + offset(i), values, width, yerr=err, capsize=3, label=label)
     paper = report.get("paper") or {}
-    for i, (key, _) in enumerate(RATES):
+    for i, (key, _) in enumerate(rates):
         if paper.get(key) is not None:
             ax_rates.scatter(
-                x + (i - 1) * width,
+                x + offset(i),
                 [paper[key]] * len(robots),
                 marker="_",
                 s=400,
@@ -131,14 +149,14 @@ def plot_report(report: dict[str, Any], path: Path) -> None:
     ax_rates.set_ylim(0, 1.05)
     ax_rates.set_ylabel("rate (95 % Wilson interval)")
     ax_rates.set_title(f"{report['suite']}: {len(report['seeds'])} scenes per robot")
-    ax_rates.legend(loc="upper right", fontsize=8)
+    ax_rates.legend(loc="lower center", fontsize=8, ncol=3, framealpha=0.9)
     kinds = sorted({k for r in robots for k in report["robots"][r]["failure_kinds"]})
     bottom = np.zeros(len(robots))
     for kind in kinds:
         counts = np.array([report["robots"][r]["failure_kinds"].get(kind, 0) for r in robots], float)
         ax_fail.bar(robots, counts, bottom=bottom, label=kind)
         bottom += counts
-    ax_fail.set_ylabel("failed attempts")
+    ax_fail.set_ylabel("failed actions (grasps and pushes)")
     ax_fail.set_title("failure kinds")
     if kinds:
         ax_fail.legend(fontsize=8)

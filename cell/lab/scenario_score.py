@@ -44,6 +44,10 @@ def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float
 
 @dataclass(frozen=True)
 class AttemptScore:
+    """One attempt scored with ground truth. A push (``action``) succeeded when an object in the
+    bin moved and none left it, without touching the cell; ``success`` of a pick is one object
+    placed without touching it."""
+
     index: int
     success: bool
     controller_success: bool
@@ -51,6 +55,7 @@ class AttemptScore:
     removed: int
     collision: bool
     perception_ms: float
+    action: str = "grasp"
 
 
 @dataclass(frozen=True)
@@ -80,23 +85,36 @@ class SceneScore:
         return asdict(self)
 
 
+def _push_verdict(left: list[str], collision: bool, moved: bool) -> tuple[bool, str | None]:
+    success = moved and not left and not collision
+    return success, None if success else "collision" if collision else "pushed_out" if left else "push_missed"
+
+
+def _pick_verdict(
+    attempt: dict[str, Any], left: list[str], collision: bool, final: dict[str, str]
+) -> tuple[bool, str | None]:
+    placed = len(left) == 1 and final.get(left[0]) == "place_bin"
+    if placed and not collision:
+        return True, None
+    if collision:
+        return False, "collision"
+    if len(left) > 1:
+        return False, "multiple_objects"
+    if len(left) == 1:
+        return False, "dropped" if final.get(left[0]) == "dropped" else "not_placed"
+    if attempt.get("success"):
+        return False, "false_success"
+    return False, attempt.get("failure") or "unspecified"
+
+
 def _attempt_kind(attempt: dict[str, Any], truth: dict[str, Any], final: dict[str, str]) -> AttemptScore:
     left = list(truth.get("left_pick_bin", []))
     collision = bool(truth.get("contacts"))
-    placed = len(left) == 1 and final.get(left[0]) == "place_bin"
-    success = placed and not collision
-    kind: str | None = None
-    if not success:
-        if collision:
-            kind = "collision"
-        elif len(left) > 1:
-            kind = "multiple_objects"
-        elif len(left) == 1:
-            kind = "dropped" if final.get(left[0]) == "dropped" else "not_placed"
-        elif attempt.get("success"):
-            kind = "false_success"
-        else:
-            kind = attempt.get("failure") or "unspecified"
+    action = str(attempt.get("action", "grasp"))
+    if action == "push":
+        success, kind = _push_verdict(left, collision, bool(truth.get("moved")))
+    else:
+        success, kind = _pick_verdict(attempt, left, collision, final)
     return AttemptScore(
         attempt["index"],
         success,
@@ -105,6 +123,7 @@ def _attempt_kind(attempt: dict[str, Any], truth: dict[str, Any], final: dict[st
         len(left),
         collision,
         float(attempt.get("perception_ms", 0.0)),
+        action,
     )
 
 
@@ -145,7 +164,7 @@ def picks_per_hour_interval(scenes: list[SceneScore], seed: int = 0) -> tuple[fl
     """95 % percentile-bootstrap interval of picks per hour, resampling whole scenes (seeded)."""
     if len(scenes) < 2:
         return None
-    picks = np.array([sum(a.success for a in s.attempts) for s in scenes], dtype=float)
+    picks = np.array([sum(a.success for a in s.attempts if a.action != "push") for s in scenes], dtype=float)
     time_s = np.array([s.duration_s for s in scenes], dtype=float)
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, len(scenes), size=(BOOTSTRAP_RESAMPLES, len(scenes)))
@@ -167,21 +186,26 @@ def _rate(successes: int, trials: int) -> dict[str, Any]:
 
 def summarise(scenes: list[SceneScore]) -> dict[str, Any]:
     """Rates with Wilson 95 % intervals, throughput, perception latency and failure kinds."""
-    attempts = [a for s in scenes for a in s.attempts]
+    every = [a for s in scenes for a in s.attempts]
+    attempts = [a for a in every if a.action != "push"]  # grasps: the thesis's success-rate
+    pushes = [a for a in every if a.action == "push"]
     successes = sum(a.success for a in attempts)
-    perception = [a.perception_ms for a in attempts if a.perception_ms > 0]
+    perception = [a.perception_ms for a in every if a.perception_ms > 0]
     clock = sum(s.duration_s for s in scenes)
-    kinds = Counter(a.kind for a in attempts if a.kind)
+    kinds = Counter(a.kind for a in every if a.kind)
     return {
         "scenes": len(scenes),
         "attempts": len(attempts),
+        "actions": len(every),
         "success_rate": _rate(successes, len(attempts)),
+        "action_efficiency": _rate(successes, len(every)),
+        "pushes": len(pushes),
+        "pushes_per_scene": len(pushes) / len(scenes) if scenes else None,
+        "push_effectiveness": _rate(sum(a.success for a in pushes), len(pushes)),
         "completion_rate": _rate(sum(s.cleared for s in scenes), len(scenes)),
         "declutter_rate": _rate(sum(s.removed for s in scenes), sum(s.objects for s in scenes)),
         "controller_success_rate": _rate(sum(a.controller_success for a in attempts), len(attempts)),
-        "controller_agreement": _rate(
-            sum(a.controller_success == a.success for a in attempts), len(attempts)
-        ),
+        "controller_agreement": _rate(sum(a.controller_success == a.success for a in every), len(every)),
         "picks_per_hour": 3600.0 * successes / clock if clock > 0 else None,
         "picks_per_hour_ci95": picks_per_hour_interval(scenes),
         "perception_ms_p50": float(np.median(perception)) if perception else None,

@@ -26,12 +26,14 @@ def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Pa
         f"declutter {declutter['successes']}/{declutter['trials']}, kinds {row['failure_kinds']}"
     )
     assert row["scenes"] == SCENES and row["faults"] == 0
-    # Measured with the default (CNN) scorer: success 45/59 = 76.3 %, completion 3/6, declutter
-    # 45/48 = 93.8 % (before the one gripper model of issue #17: 35/53, 1/6, 35/48; before the
-    # perception coverage work of issue #4: 33/53, 1/6, 33/48).
-    assert success["value"] >= 0.72
-    assert completion["successes"] >= 3
-    assert declutter["value"] >= 0.90
+    # Measured with the default (CNN) scorer: grasp success 48/52 = 92.3 %, completion 6/6,
+    # declutter 48/48, action efficiency 48/55 = 87.3 % (before the recovery of issue #18:
+    # 45/59, 3/6, 45/48; before the one gripper model of issue #17: 35/53, 1/6, 35/48; before
+    # the perception coverage work of issue #4: 33/53, 1/6, 33/48).
+    assert success["value"] >= 0.88
+    assert completion["successes"] >= 5
+    assert declutter["value"] >= 0.95
+    assert row["action_efficiency"]["value"] >= 0.8
     # The report is recomputed from the scenes' journals alone, identically (`cell report RUN`).
     again = rescore(Path(report["folder"]))["robots"]["ur5"]
     assert again["success_rate"] == success and again["completion_rate"] == completion

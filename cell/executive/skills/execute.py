@@ -74,6 +74,5 @@ class ExecutePhase(Skill):
     def _failed(ctx: SkillContext, kind: FailureKind, detail: str) -> Outcome:
         attempt = ctx.scene.current_attempt()
         attempt.record.failure, attempt.record.detail = kind, detail
-        if attempt.grasp is not None:
-            ctx.scene.memory.add(attempt.grasp)
+        ctx.scene.remember_failure(attempt)
         return Outcome.FAILED

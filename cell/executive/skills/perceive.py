@@ -26,7 +26,8 @@ async def perceive(rig: Rig, frame: RGBDFrame, memory: FailureMemory) -> tuple[D
     the physics steps compete for the GIL, which would inflate wall time; on hardware perception
     has a core to itself)."""
     detector = rig.calibrated.detector
-    avoid = list(memory.grasps)
+    memory.refresh(frame.depth)  # failures where the depth changed are forgotten first
+    avoid = memory.avoid()
 
     def work() -> tuple[Detection, float]:
         t0 = time.thread_time()

@@ -1,33 +1,50 @@
-"""``planning``: the attempt begins; plan the best-ranked grasp that can be planned.
+"""``planning``: the attempt begins; the escalation ladder chooses its action and plans it.
+
+Every object (region) of the frame is a :class:`Target` with its ranked grasps and the failures
+the memory holds on it; its rung is the ladder's entry at that count
+(:mod:`cell.executive.skills.ladder`). Grasping rungs are tried on every object first, in the
+ranking's order; then the other rungs (a push), object by object. The first rung that plans an
+action ends the planning: ``planned`` (a pick) or ``push_planned``.
 
 Each grasp the planner refuses (unreachable, a collision in the cell model, a limit) is a
-rejection with its reason in the attempt's rejection counts (``planner_<kind>``); when no grasp
-of the frame can be planned the first refusal is the attempt's failure. A refused grasp was
-never tried on the object, so it does not enter the failure memory. Planning time is charged
+rejection with its reason in the attempt's rejection counts (``planner_<kind>``); when nothing can
+be planned the first refusal is the attempt's failure (else ``no_feasible_grasp``). A refused grasp
+was never tried on the object, so it does not enter the failure memory. Planning time is charged
 to the clock.
 """
 
 from __future__ import annotations
 
-import asyncio
-import time
+from collections.abc import Sequence
 
 from cell.camera_view import split_for_capture
-from cell.executive.context import SkillContext
-from cell.executive.rig import Rig
+from cell.executive.context import Attempt, SkillContext, Target
 from cell.executive.skill import Skill
+from cell.executive.skills.ladder import Rung
 from cell.executive.table import Outcome
 from core import CellError, FailureKind
-from motion.errors import MotionError
-from motion.plan import PickPlan, plan_pick
+from perception.geometry import region_place
 from perception.report import grasp_json
 from perception.types import GraspPose
 
+PLANNER_REJECTION = "planner_"  # rejection counts of grasps the planner refused, by failure kind
+
 
 class PlanPick(Skill):
-    """Begin an attempt from the latest detection and plan its best-ranked plannable grasp."""
+    """Begin an attempt from the latest detection; the ladder's rungs choose and plan its action."""
 
     name = "plan"
+
+    def __init__(self, ladder: Sequence[tuple[str, Rung]]) -> None:
+        if not ladder:
+            raise CellError("the escalation ladder has no rung")
+        self.ladder = list(ladder)
+
+    def rungs_of(self, target: Target) -> list[tuple[str, Rung]]:
+        """The rungs ``target`` may use this frame: from its own up to the first ``leave``-like
+        end (the last rung repeats)."""
+        first = min(len(target.failures), len(self.ladder) - 1)
+        return self.ladder[first:]
 
     async def run(self, ctx: SkillContext) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
@@ -36,52 +53,77 @@ class PlanPick(Skill):
             raise CellError("planning entered without a detection (a table error)")
         attempt = ctx.begin_attempt(perceived)
         record, detection = attempt.record, perceived.detection
-        if not detection.grasps:
-            nan = record.rejected.get("nan_depth", 0)
-            only_nan = nan > 0 and nan == sum(record.rejected.values())
-            record.failure = FailureKind.NAN_DEPTH if only_nan else FailureKind.NO_FEASIBLE_GRASP
-            record.detail = detection.reason
-            return Outcome.FAILED
-        tries = detection.grasps[: rig.params.grasp_tries]
-        plan, grasp, refusals = await plan_first(rig, tries)
-        for kind, _ in refusals:
+        targets = targets_of(ctx, attempt)
+        outcome = Outcome.FAILED
+        for grasping in (True, False):
+            for target in targets:
+                for name, rung in self.rungs_of(target):
+                    if rung.grasping != grasping:
+                        if grasping:
+                            break  # a non-grasping rung first: that object waits for the second pass
+                        continue
+                    scene.target = attempt.target = target
+                    outcome = await rung.run(ctx)
+                    if outcome is not Outcome.FAILED:
+                        record.rung = name
+                        break
+                if outcome is not Outcome.FAILED:
+                    break
+            if outcome is not Outcome.FAILED:
+                break
+        scene.target = None
+        for kind, _ in attempt.refusals:
             key = f"{PLANNER_REJECTION}{kind.value}"
             record.rejected[key] = record.rejected.get(key, 0) + 1
-        if plan is None or grasp is None:
-            record.failure, record.detail = refusals[0] if refusals else (FailureKind.NO_FEASIBLE_GRASP, "")
+        if outcome is Outcome.FAILED:
+            attempt.target = None
+            if attempt.refusals:
+                record.failure, record.detail = attempt.refusals[0]
+            else:
+                nan = record.rejected.get("nan_depth", 0)
+                only_nan = nan > 0 and nan == sum(record.rejected.values())
+                record.failure = FailureKind.NAN_DEPTH if only_nan else FailureKind.NO_FEASIBLE_GRASP
+                record.detail = detection.reason or "no action on any object (every object left or refused)"
             return Outcome.FAILED
-        attempt.plan, attempt.grasp = plan, grasp
+        if attempt.push is not None:
+            scene.pushes += 1
+            record.action, record.push = "push", attempt.push.as_json()
+            attempt.steps = list(attempt.plan.steps) if attempt.plan is not None else []
+            return outcome
+        grasp, plan = attempt.grasp, attempt.plan
+        if grasp is None or plan is None:
+            raise CellError(f"rung {record.rung} planned nothing (a rung error)")
         record.grasp = grasp_json(grasp)
-        calibration = rig.calibrated
         if rig.params.concurrency:
             attempt.steps, attempt.capture_at = split_for_capture(
-                plan.steps, rig.kin, calibration.view, rig.params.arm_radius_m
+                plan.steps, rig.kin, rig.calibrated.view, rig.params.arm_radius_m
             )
         else:
             attempt.steps = list(plan.steps)
         return Outcome.PLANNED
 
 
-PLANNER_REJECTION = "planner_"  # rejection counts of grasps the planner refused, by failure kind
-
-
-async def plan_first(
-    rig: Rig, grasps: list[GraspPose]
-) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
-    """The first of ``grasps`` that can be planned, with its plan, and the refusals before it
-    (failure kind and the planner's reason, in the order tried)."""
-    q = (await rig.arm.joint_state()).position
-    refusals: list[tuple[FailureKind, str]] = []
-    for grasp in grasps:
-        t0 = time.perf_counter()
-        try:
-            plan = plan_pick(
-                rig.kin, rig.collision, q, grasp.tcp_pose(), grasp.opening, rig.place_position, rig.motion
-            )
-            return plan, grasp, refusals
-        except MotionError as exc:
-            refusals.append((exc.kind, str(exc)))
-        finally:
-            rig.charge(time.perf_counter() - t0)
-        await asyncio.sleep(0)  # commands (an e-stop) are served between plans
-    return None, None, refusals
+def targets_of(ctx: SkillContext, attempt: Attempt) -> list[Target]:
+    """The frame's objects: those with grasps in the ranking's order, then the rest, highest first;
+    the fewer failures remembered on an object, the earlier."""
+    perceived, memory = attempt.perceived, ctx.scene.memory
+    frame, detection = perceived.frame, perceived.detection
+    by_region: dict[int, list[GraspPose]] = {}
+    for grasp in detection.grasps:
+        by_region.setdefault(grasp.rect.region, []).append(grasp)
+    regions = {r.label: r for r in detection.regions}
+    ranked = list(by_region)
+    rest = sorted(
+        (label for label in regions if label not in by_region), key=lambda label: -regions[label].height
+    )
+    floor = ctx.rig.params.min_region_px_cleared
+    targets = []
+    for label in ranked + rest:
+        region = regions.get(label)
+        if region is None or region.area < floor:
+            continue
+        place = region_place(region, frame.T_world_camera, frame.intrinsics)
+        targets.append(Target(region, place, by_region.get(label, []), memory.failures_at(place)))
+    # Objects with fewer remembered failures first (stable: the ranking's order within a count):
+    # a failed object waits while others can be picked, and the scene may free it meanwhile.
+    return sorted(targets, key=lambda t: len(t.failures))

@@ -1,10 +1,14 @@
 """``verifying``: judge the attempt with the frame after it, close it, apply the stop rule.
 
 A pick succeeded when the gripper still held something at the place bin, the surface under the
-grasp is now lower than the object was, and no other object left with it — all from sensors.
-Attempts that failed earlier (nothing to grasp, no plan, an empty grasp, a slip) keep their
-verdict; every attempt is closed here, after the next frame, so its cycle time includes the arm's
-wait for that frame.
+grasp is now lower than the object was, and no other object left with it — all from sensors. A
+push succeeded when its target moved: the depth over its region changed beyond the sensor's
+noise. Attempts that failed earlier (nothing to grasp, no plan, an empty grasp, a slip) keep
+their verdict; every attempt is closed here, after the next frame, so its cycle time includes the
+arm's wait for that frame.
+
+The stop rule counts failed actions in a row: a pick that succeeded and a push that moved its
+object end the run; a failure adds one (a blind camera is not an action).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from cell.executive.skill import Skill
 from cell.executive.skills.perceive import emptiness
 from cell.executive.table import Outcome
 from core import CellError, FailureKind
+from perception.push import region_moved
 
 
 class Verify(Skill):
@@ -32,9 +37,12 @@ class Verify(Skill):
         if not attempt.judged:
             if following is None:
                 raise CellError("verifying an executed pick without the next frame (a table error)")
-            judge(rig, attempt, following)
-            if not record.success and attempt.grasp is not None:
-                scene.memory.add(attempt.grasp)
+            if attempt.push is not None:
+                judge_push(rig, attempt, following)
+            else:
+                judge(rig, attempt, following)
+            if not record.success:
+                scene.remember_failure(attempt)
         record.cycle_s = rig.now() - record.t_start
         scene.attempt = None
         rig.events.emit(AttemptEnded(scene.scene, record))
@@ -50,6 +58,19 @@ class Verify(Skill):
         return emptiness(ctx, following.detection, Outcome.NEXT_ATTEMPT)
 
 
+def judge_push(rig: Rig, attempt: Attempt, following: Perceived) -> None:
+    """Set the record's verdict of an executed push: did its target move?"""
+    target, record = attempt.target, attempt.record
+    if target is None:
+        raise CellError(f"attempt {record.index}: a push without a target (a table error)")
+    before, after = attempt.perceived.frame.depth, following.frame.depth
+    if region_moved(target.region, before, after, rig.params.memory_change_m):
+        record.success = True
+    else:
+        record.failure = FailureKind.PUSH_NO_EFFECT
+        record.detail = "the pushed object's depth did not change"
+
+
 def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
     """Set the record's verdict of an executed pick from the frame after it."""
     grasp, record = attempt.grasp, attempt.record
@@ -58,7 +79,13 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
     background = rig.calibrated.background
     removed = region_gone(grasp, background.depth, following.frame.depth, rig.params.removal_margin_m)
     lost = objects_gone(
-        attempt.perceived.detection, following.detection, grasp.rect.region, following.frame.depth.shape
+        attempt.perceived.detection,
+        following.detection,
+        grasp.rect.region,
+        following.frame.depth.shape,
+        background.depth - attempt.perceived.frame.depth,
+        background.depth - following.frame.depth,
+        attempt.perceived.frame.intrinsics.fx,
     )
     if not attempt.held_before_release:
         record.failure, record.detail = FailureKind.SLIP, "dropped during transfer"

@@ -303,3 +303,34 @@ def test_a_driver_failure_puts_the_cell_in_fault_with_the_arm_stopped(tmp_path: 
     assert cell.arm.stops >= 1
     (fault,) = cell.records("fault")
     assert "connection lost" in fault["error"] and fault["type"] == "DriverError"
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_after_a_failure_the_ladder_tries_the_other_objects_then_climbs_on_the_failed_one(
+    tmp_path: Path, robot: str
+) -> None:
+    """The escalation ladder with the failure memory: a failed grasp stays remembered on its box
+    (the fake bin's depth there does not change), so the next attempts go to the boxes without
+    failures; the failed box comes back only on a higher rung (another generator or kind, then a
+    push, which moves nothing in the fake bin), never with the grasp that failed."""
+    cell = make_cell(tmp_path, robot, grips=[Grip.EMPTY])
+    ending = clear(cell)
+    attempts = cell.records("attempt")
+    assert failures(cell)[:3] == ["empty_grasp", None, None]
+    assert [a["rung"] for a in attempts[:3]] == ["grasp"] * 3
+    first = attempts[0]["grasp"]
+    failed_at = np.array(first["position_m"][:2])
+    others = [np.array(a["grasp"]["position_m"][:2]) for a in attempts[1:3]]
+    assert all(np.linalg.norm(xy - failed_at) > 0.03 for xy in others)  # the other two boxes first
+    for a in attempts[3:]:
+        assert a["rung"] in ("grasp_other", "push", "")  # "": nothing left to do on any rung
+        if a["grasp"] is not None:
+            same_place = np.linalg.norm(np.array(a["grasp"]["position_m"][:2]) - failed_at) < 0.015
+            same_angle = (
+                abs((a["grasp"]["yaw_rad"] - first["yaw_rad"] + np.pi / 2) % np.pi - np.pi / 2) < 0.35
+            )
+            assert not (same_place and same_angle), "the failed grasp was repeated"
+    if ending is Ending.GAVE_UP:
+        assert all(f is not None for f in failures(cell)[-3:])  # three failed actions in a row
+    else:
+        assert ending is Ending.CLEARED and cell.bin.boxes == []

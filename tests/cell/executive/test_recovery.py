@@ -61,6 +61,17 @@ def test_a_recovery_skill_from_a_test_module_runs_after_an_empty_grasp_through_c
         ),
         ("    empty_grasp: ['cell.events:Ending']\n", "controller.recovery.empty_grasp[0]", "not a Skill"),
         ("    butterfingers: [open_gripper]\n", "controller.recovery.butterfingers", "Input should be"),
+        (
+            "    ladder: [grasp, open_gripper]\n",
+            "controller.recovery",
+            "ladder[1]: 'open_gripper' is not a ladder rung",
+        ),
+        (
+            "    empty_grasp: [open_gripper, push]\n",
+            "controller.recovery",
+            "empty_grasp[1]: 'push' is a ladder rung",
+        ),
+        ("    ladder: []\n", "controller.recovery", "at least one rung"),
     ],
 )
 def test_a_wrong_recovery_entry_is_a_config_error_naming_the_key(
@@ -72,3 +83,16 @@ def test_a_wrong_recovery_entry_is_a_config_error_naming_the_key(
     assert error.value.file == path
     assert error.value.key.startswith(key)
     assert reason in error.value.reason
+
+
+def test_the_ladder_is_config_and_its_rungs_are_skills(tmp_path: Path) -> None:
+    """The default ladder, the thesis's grasp-only cell one line away, and every rung a skill."""
+    from cell.executive.registry import ladder_rungs
+    from cell.executive.skill import Skill
+
+    default = load_config(UR5_SIM).controller
+    assert default.ladder == ("grasp", "grasp_other", "push", "leave")
+    assert all(isinstance(rung, Skill) for _, rung in ladder_rungs(default.ladder))
+    thesis = load_config(config_with(tmp_path, "    ladder: [grasp]\n")).controller
+    assert thesis.ladder == ("grasp",)
+    assert thesis.recovery["empty_grasp"] == ("open_gripper", "retract", "return_to_observe")

@@ -58,3 +58,56 @@ def test_truth_decides_success_and_names_what_the_sensors_missed() -> None:
     assert summary["picks_per_hour_ci95"] is None  # one scene: no interval
     lo, hi = summarise([scene, scene])["picks_per_hour_ci95"]
     assert lo == pytest.approx(100.0) and hi == pytest.approx(100.0)  # identical scenes: no spread
+
+
+def test_pushes_are_scored_by_what_moved_and_kept_out_of_the_grasp_rate() -> None:
+    """A push succeeds when an object in the bin moved and none left it; grasp success counts
+    grasps only, action efficiency every action (VPG's), and the journal's own metrics agree."""
+    from cell.metrics import compute_metrics
+
+    records: list[dict] = [{"kind": "scene_spawned", "objects": 2}]
+    rows: list[
+        tuple[str, bool, str | None, list[str], list[str]]
+    ] = [  # action, the controller's success, its failure, truth: moved, left
+        ("push", True, None, ["a"], []),
+        ("push", False, "push_no_effect", [], []),
+        ("push", True, None, [], []),  # the controller saw a change, nothing truly moved
+        ("grasp", True, None, [], ["a"]),
+        ("grasp", False, "empty_grasp", [], []),
+    ]
+    for i, (action, success, failure, moved, left) in enumerate(rows, start=1):
+        records.append(
+            {
+                "kind": "attempt",
+                "index": i,
+                "action": action,
+                "success": success,
+                "failure": failure,
+                "wait_s": 0.0,
+            }
+        )
+        records.append(
+            {"kind": "attempt_truth", "index": i, "left_pick_bin": left, "moved": moved, "contacts": {}}
+        )
+    records += [
+        {"kind": "scene_end", "cleared": False, "duration_s": 36.0},
+        {
+            "kind": "scene_truth",
+            "scene": 0,
+            "objects_present": 2,
+            "objects_removed": 1,
+            "locations": {"a": "place_bin", "b": "pick_bin"},
+        },
+    ]
+    scene = score_scene(records, seed=1)
+    assert [a.kind for a in scene.attempts] == [None, "push_missed", "push_missed", None, "empty_grasp"]
+    summary = summarise([scene])
+    assert (summary["success_rate"]["successes"], summary["success_rate"]["trials"]) == (1, 2)
+    assert summary["action_efficiency"]["value"] == pytest.approx(1 / 5)
+    assert summary["pushes"] == 3 and summary["pushes_per_scene"] == 3.0
+    assert summary["push_effectiveness"]["successes"] == 1
+    assert summary["controller_agreement"]["successes"] == 4  # the third push was called wrongly
+    metrics = compute_metrics(records)
+    assert (metrics.grasp_attempts, metrics.successes, metrics.pushes) == (2, 1, 3)
+    assert metrics.success_rate == pytest.approx(0.5) and metrics.action_efficiency == pytest.approx(0.2)
+    assert metrics.push_effectiveness == pytest.approx(2 / 3)  # the controller's own verdicts

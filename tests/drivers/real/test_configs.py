@@ -1,5 +1,5 @@
-"""The real configs: twins of the sim ones but for the driver sections; missing extras and a
-hand-eye pose that disagrees with the arm's base are clear config errors."""
+"""The real configs: twins of the sim ones but for the driver sections (and wall drags off);
+missing extras and a hand-eye pose that disagrees with the arm's base are clear config errors."""
 
 from __future__ import annotations
 
@@ -31,6 +31,10 @@ def test_a_real_config_differs_from_its_sim_twin_only_in_driver_sections(
 ) -> None:
     sim = yaml.safe_load((REPO / "configs" / f"{robot}_sim.yaml").read_text())
     real = yaml.safe_load((REPO / "configs" / f"{robot}_real.yaml").read_text())
+    # The one deliberate difference beyond the drivers: no wall drags (fingertips pressed onto
+    # an object's top) on a stiff position-controlled arm (docs/controller.md).
+    assert real.pop("perception") == {"push": {"drag_press_m": 0.0}}
+    assert "perception" not in sim
     strip = ("cell_id", *DRIVER_SECTIONS)
     assert {k: v for k, v in sim.items() if k not in strip} == {
         k: v for k, v in real.items() if k not in strip

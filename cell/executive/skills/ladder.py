@@ -1,0 +1,169 @@
+"""The escalation ladder: what the cell tries on one object after failures on it.
+
+``controller.recovery.ladder`` names the rungs, first rung first (default
+``[grasp, grasp_other, push, leave]``). An object's rung is the ladder's entry at the number of
+failures the memory holds on it (:mod:`cell.executive.memory`; the last rung repeats), so it
+climbs with each failure there and starts again at the bottom once the depth around it changes
+(it was pushed, a neighbour left, it settled). A rung with nothing to offer this frame (no other
+generator's grasp, no feasible push) hands the object to the next rung. Grasps come first across
+the objects of a frame; only when none of them can be grasped is a push chosen.
+
+Each rung is a skill: :meth:`Rung.run` plans its action on the scene's target (``ctx.scene.target``)
+and returns ``planned`` (a grasp), ``push_planned`` or ``failed`` (nothing on this rung).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import numpy as np
+import numpy.typing as npt
+
+from cell.executive.context import SkillContext, Target
+from cell.executive.rig import Rig
+from cell.executive.skill import Skill
+from cell.executive.table import Outcome
+from core import CellError, FailureKind
+from motion.errors import MotionError
+from motion.plan import PickPlan, plan_pick, plan_push
+from perception.push import Push, PushPlanner
+from perception.types import GraspPose
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def source_of(grasp: GraspPose) -> str:
+    """What proposed a grasp, as the memory keeps it: generator and kind (``pca/tilted``)."""
+    return f"{grasp.rect.source}/{grasp.kind.value}"  # as SceneContext.remember_failure writes it
+
+
+class Rung(Skill):
+    """One rung of the ladder. ``grasping`` rungs are tried on every object before any other."""
+
+    grasping: bool = False
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        target = ctx.scene.target
+        if target is None:
+            raise CellError(f"rung {self.name} without a target (a table error)")
+        return await self.act(ctx, target)
+
+    async def act(self, ctx: SkillContext, target: Target) -> Outcome:
+        """Plan this rung's action on ``target`` into the scene's attempt, or ``failed``."""
+        raise NotImplementedError
+
+
+class GraspRung(Rung):
+    """The best-ranked plannable grasp of the object."""
+
+    name = "grasp"
+    grasping = True
+
+    def choices(self, target: Target) -> list[GraspPose]:
+        return target.grasps
+
+    async def act(self, ctx: SkillContext, target: Target) -> Outcome:
+        rig, attempt = ctx.rig, ctx.scene.current_attempt()
+        budget = rig.params.grasp_tries - attempt.grasps_tried  # plans per attempt, all objects
+        tries = self.choices(target)[: max(budget, 0)]
+        if not tries:
+            return Outcome.FAILED
+        plan, grasp, refusals = await plan_first(rig, tries)
+        attempt.grasps_tried += len(refusals) + (plan is not None)
+        attempt.refusals += refusals
+        if plan is None or grasp is None:
+            return Outcome.FAILED
+        attempt.plan, attempt.grasp = plan, grasp
+        return Outcome.PLANNED
+
+
+class GraspOtherRung(GraspRung):
+    """A grasp of a generator or kind (vertical, tilted, flush) that has not failed on the object."""
+
+    name = "grasp_other"
+
+    def choices(self, target: Target) -> list[GraspPose]:
+        failed = {f.source for f in target.failures}
+        return [g for g in target.grasps if source_of(g) not in failed]
+
+
+class PushRung(Rung):
+    """A linear push of the object (:mod:`perception.push`), planned and checked like a pick."""
+
+    name = "push"
+
+    async def act(self, ctx: SkillContext, target: Target) -> Outcome:
+        scene, rig = ctx.scene, ctx.rig
+        if scene.pushes >= rig.params.max_pushes_per_scene:
+            return Outcome.FAILED
+        attempt = scene.current_attempt()
+        perceived = attempt.perceived
+        detector = rig.calibrated.detector
+        t0 = time.perf_counter()
+        try:
+            pushes = PushPlanner(detector.fit, rig.perception.push, detector.background.depth).pushes(
+                perceived.frame, perceived.detection.regions, target.region
+            )
+        finally:
+            rig.charge(time.perf_counter() - t0)
+        q = (await rig.arm.joint_state()).position
+        for push in pushes:
+            plan = plan_one_push(rig, q, push, attempt.refusals)
+            if plan is not None:
+                attempt.plan, attempt.push = plan, push
+                return Outcome.PUSH_PLANNED
+            await asyncio.sleep(0)
+        return Outcome.FAILED
+
+
+class LeaveRung(Rung):
+    """Leave the object until the depth around it changes: nothing to do on it."""
+
+    name = "leave"
+
+    async def act(self, ctx: SkillContext, target: Target) -> Outcome:
+        return Outcome.FAILED
+
+
+RUNGS: tuple[type[Rung], ...] = (GraspRung, GraspOtherRung, PushRung, LeaveRung)
+
+
+def plan_one_push(
+    rig: Rig, q: FloatArray, push: Push, refusals: list[tuple[FailureKind, str]]
+) -> PickPlan | None:
+    """The checked motion of ``push`` from joints ``q``, or None (its refusal appended)."""
+    from core.gripper import grasp_frame
+
+    t0 = time.perf_counter()
+    try:
+        return plan_push(
+            rig.kin, rig.collision, q, grasp_frame(push.start, push.yaw, push.tilt), push.end, rig.motion
+        )
+    except MotionError as exc:
+        refusals.append((exc.kind, str(exc)))
+        return None
+    finally:
+        rig.charge(time.perf_counter() - t0)
+
+
+async def plan_first(
+    rig: Rig, grasps: list[GraspPose]
+) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
+    """The first of ``grasps`` that can be planned, with its plan, and the refusals before it
+    (failure kind and the planner's reason, in the order tried)."""
+    q = (await rig.arm.joint_state()).position
+    refusals: list[tuple[FailureKind, str]] = []
+    for grasp in grasps:
+        t0 = time.perf_counter()
+        try:
+            plan = plan_pick(
+                rig.kin, rig.collision, q, grasp.tcp_pose(), grasp.opening, rig.place_position, rig.motion
+            )
+            return plan, grasp, refusals
+        except MotionError as exc:
+            refusals.append((exc.kind, str(exc)))
+        finally:
+            rig.charge(time.perf_counter() - t0)
+        await asyncio.sleep(0)  # commands (an e-stop) are served between plans
+    return None, None, refusals

@@ -1,0 +1,73 @@
+"""``pushing``: run a push's plan — close, above the start, down, along the floor — then rise.
+
+The object pushes back: the arm may end the push off its planned joints (an object that would
+not slide, a wedge against a wall). So the rise is planned afresh from the joints measured after
+the push (straight back out along the hand's approach axis by the plan's pre-grasp distance),
+checked against the cell model like every plan, then the arm goes back to observe. The push
+is judged on the next frame (``verifying``): its target moved or not
+(:func:`perception.push.region_moved`). Nothing is held, so no grip is checked here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cell.executive.context import SkillContext
+from cell.executive.skill import Skill
+from cell.executive.steps import run_step
+from cell.executive.table import Outcome
+from core import DriverError, ExecutionOutcome, StepName
+from motion.plan import Step, check_collisions
+from motion.trajectory import cartesian_line
+
+
+class ExecutePush(Skill):
+    """The push plan's steps up to the push itself, then a rise from where the arm is, timed on
+    the drivers' clock."""
+
+    name = "execute_push"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        rig, attempt = ctx.rig, ctx.scene.current_attempt()
+        record, motion = attempt.record, rig.motion
+        steps = [s for s in attempt.steps if s.name not in (StepName.LIFT, StepName.RETREAT)]
+        for step in steps:
+            await self._run(ctx, step)
+        q = (await rig.arm.joint_state()).position
+        pushed = steps[-1].trajectory
+        if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]
+            record.push["end_error_rad"] = round(float(np.abs(q - pushed.positions[-1]).max()), 4)
+        T = rig.kin.fk(q)
+        T_up = T.copy()
+        T_up[:3, 3] -= motion.pregrasp_height_m * T[:3, 2]
+        rise = Step(
+            StepName.LIFT,
+            cartesian_line(
+                rig.kin,
+                q,
+                T,
+                T_up,
+                motion.control_dt_s,
+                motion.line_speed_m_s,
+                motion.line_accel_m_s2,
+                "lift",
+            ),
+        )
+        rig.collision.set_opening(rig.kin.spec.gripper.closed_width_m)
+        check_collisions(rig.collision, rise, motion.collision_step_s)  # MotionError: the cell faults
+        await self._run(ctx, rise)
+        t0 = rig.now()
+        await rig.move_to_observe()
+        record.phases[StepName.RETREAT] = round(rig.now() - t0, 4)
+        record.motion_s += rig.now() - t0
+        return Outcome.PUSHED
+
+    @staticmethod
+    async def _run(ctx: SkillContext, step: Step) -> None:
+        rig, record = ctx.rig, ctx.scene.current_attempt().record
+        run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+        record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
+        if step.trajectory is not None:
+            record.motion_s += run.duration_s
+        if run.outcome is not ExecutionOutcome.COMPLETED:
+            raise DriverError(rig.arm.name, f"step {step.name} ended {run.outcome.value}")

@@ -1,0 +1,90 @@
+"""Pushes planned from depth: a squeezed pair sheared apart, a crowded box pushed to free space,
+and the next frame's verdict (wall drags run in the simulator: tests/cell/lab/test_push_sim.py).
+
+Synthetic frames of the default layout's pick bin (tests/perception/test_hand_fit.py's), boxes
+at known places; the pushes are checked with the same hand model the planner uses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.gripper import grasp_frame
+from perception.background import DepthBackground
+from perception.pipeline import GraspDetector, PerceptionParams
+from perception.push import PushParams, PushPlanner, region_moved
+from perception.types import Region
+from tests.perception.synthetic import HAND, frame
+from tests.perception.test_hand_fit import BIN, BOUNDS, FIT, bin_depth, with_box
+
+CX, CY = BIN.center
+
+
+def regions_of(depth: np.ndarray) -> list[Region]:
+    detector = GraspDetector(
+        PerceptionParams(scorer="heuristic"), DepthBackground([frame(bin_depth())]), HAND, BIN
+    )
+    return detector.detect(frame(depth)).regions
+
+
+def region_at(regions: list[Region], depth: np.ndarray, x: float, y: float) -> Region:
+    """The region whose points lie nearest world (x, y)."""
+    from perception.push import region_points
+
+    return min(
+        regions, key=lambda r: float(np.linalg.norm(region_points(r, frame(depth))[:, :2].mean(0) - (x, y)))
+    )
+
+
+PLANNER = PushPlanner(FIT, PushParams())
+
+
+def test_two_touching_boxes_are_sheared_apart_along_their_boundary() -> None:
+    """Two 50 x 90 mm boxes side by side along x, 4 mm apart (touching, as far as a finger
+    goes): the pusher cannot get between them, so it pushes one along their shared side (or
+    leading away from it) from its far end."""
+    depth = with_box(
+        with_box(bin_depth(), (CX - 0.027, CY), (0.05, 0.09), 0.04), (CX + 0.027, CY), (0.05, 0.09), 0.025
+    )
+    regions = regions_of(depth)
+    assert len(regions) == 2
+    target = region_at(regions, depth, CX - 0.027, CY)
+    pushes = PLANNER.pushes(frame(depth), regions, target)
+    assert pushes
+    assert "boundary_shear" in {p.policy for p in pushes}
+    for push in pushes:
+        d = push.direction
+        assert d[0] <= 0.01  # never into the neighbour (at +x)
+        if push.policy == "boundary_shear":  # along the boundary, at most 35 degrees off it (+ the estimate)
+            assert abs(d[1]) >= np.cos(np.deg2rad(40.0))
+        assert abs(push.start[1] - CY) > 0.045  # starts beyond the box's end, not between the boxes
+        T = grasp_frame(push.start, push.yaw)[None]
+        assert not FIT.outside_bin(T, np.array([HAND.spec.closed_width_m]))[0]
+        assert push.start[2] < BOUNDS.floor_z + 0.03  # a few millimetres above the floor (TCP 10 mm up)
+
+
+def test_a_crowded_box_is_pushed_past_its_neighbour_into_free_space() -> None:
+    """A 40 x 40 mm box 15 mm from an 80 x 60 mm one: too close to grasp across that gap, too far
+    to be sheared, and the pusher does not fit in the gap to push it straight away. Pushed along
+    the gap from its free end it slides past the neighbour and gains clearance."""
+    depth = with_box(
+        with_box(bin_depth(), (CX, CY), (0.04, 0.04), 0.04), (CX + 0.075, CY), (0.08, 0.06), 0.05
+    )
+    regions = regions_of(depth)
+    target = region_at(regions, depth, CX, CY)
+    pushes = PLANNER.pushes(frame(depth), regions, target)
+    assert pushes and pushes[0].policy == "free_space"
+    best = pushes[0]
+    assert abs(best.direction[1]) > 0.7 and best.direction[0] <= 0.2  # along the gap, never into it
+    assert best.gain_m >= PushParams().min_gain_m
+    assert abs(best.start[1] - CY) > 0.02  # starts beyond the box's end
+
+
+def test_the_next_frame_says_whether_the_pushed_object_moved() -> None:
+    before = with_box(bin_depth(), (CX, CY), (0.04, 0.06), 0.04)
+    (region,) = regions_of(before)
+    moved = with_box(bin_depth(), (CX, CY - 0.06), (0.04, 0.06), 0.04)
+    rng = np.random.default_rng(0)
+    noisy = (before + rng.normal(0.0, 0.0015, before.shape)).astype(np.float32)
+    assert region_moved(region, before, moved, 0.006)
+    assert not region_moved(region, before, noisy, 0.006)
