@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -163,17 +164,29 @@ def _region_masks(regions: list[Region], shape: tuple[int, int]) -> npt.NDArray[
     return covered
 
 
-def _near(a: Region, b: Region) -> bool:
-    """Do regions ``a`` and ``b`` come within ``PIECE_GAP_PX`` of each other in the image (the
-    segmentation's cut between the parts of one object is a few pixels wide)?"""
+def _pair_window(
+    a: Region, b: Region, pad: int, shape: tuple[int, ...]
+) -> tuple[npt.NDArray[Any], npt.NDArray[Any], tuple[int, int, int, int]]:
+    """Both regions' masks (as bytes, for OpenCV) in the window around them grown by ``pad``
+    [px] and clipped to an image of ``shape``, and that window (x0, y0, x1, y1)."""
     ax, ay, aw, ah = a.bbox
     bx, by, bw, bh = b.bbox
+    x0, y0 = max(min(ax, bx) - pad, 0), max(min(ay, by) - pad, 0)
+    x1, y1 = min(max(ax + aw, bx + bw) + pad, shape[1]), min(max(ay + ah, by + bh) + pad, shape[0])
+    masks = []
+    for r in (a, b):
+        m = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        x, y, w, h = r.bbox
+        m[y - y0 : y - y0 + h, x - x0 : x - x0 + w] = r.mask
+        masks.append(m)
+    return masks[0], masks[1], (x0, y0, x1, y1)
+
+
+def _near(a: Region, b: Region, shape: tuple[int, ...]) -> bool:
+    """Do regions ``a`` and ``b`` come within ``PIECE_GAP_PX`` of each other in an image of
+    ``shape`` (the segmentation's cut between the parts of one object is a few pixels wide)?"""
     g = PIECE_GAP_PX
-    x0, y0 = min(ax, bx) - g, min(ay, by) - g
-    x1, y1 = max(ax + aw, bx + bw) + g, max(ay + ah, by + bh) + g
-    ma, mb = (np.zeros((y1 - y0, x1 - x0), np.uint8) for _ in range(2))
-    ma[ay - y0 : ay - y0 + ah, ax - x0 : ax - x0 + aw] = a.mask
-    mb[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = b.mask
+    ma, mb, _ = _pair_window(a, b, g, shape)
     grown = np.asarray(cv2.dilate(mb, np.ones((2 * g + 1, 2 * g + 1), np.uint8)), dtype=np.uint8)
     return bool(np.count_nonzero(ma & grown))
 
@@ -181,21 +194,7 @@ def _near(a: Region, b: Region) -> bool:
 def _one_surface(a: Region, b: Region, height: npt.NDArray[np.float32]) -> bool:
     """Do regions ``a`` and ``b`` touch in the image and meet at one height along their shared
     boundary? ``height`` (H, W) is height above the background [m], NaN where unknown."""
-    ax, ay, aw, ah = a.bbox
-    bx, by, bw, bh = b.bbox
-    pad = JOIN_BAND_PX + 1
-    x0, y0 = max(min(ax, bx) - pad, 0), max(min(ay, by) - pad, 0)
-    x1 = min(max(ax + aw, bx + bw) + pad, height.shape[1])
-    y1 = min(max(ay + ah, by + bh) + pad, height.shape[0])
-    if x0 >= x1 or y0 >= y1:
-        return False
-    masks = []
-    for r in (a, b):  # each region's mask in the window around both, as bytes for OpenCV
-        m = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        x, y, w, h = r.bbox
-        m[y - y0 : y - y0 + h, x - x0 : x - x0 + w] = r.mask
-        masks.append(m)
-    ma, mb = masks
+    ma, mb, (x0, y0, x1, y1) = _pair_window(a, b, JOIN_BAND_PX + 1, height.shape)
     if np.count_nonzero(ma & cv2.dilate(mb, KERNEL_3X3)) < MIN_SHARED_PX:
         return False  # not neighbours, or only at a corner
     window = height[y0:y1, x0:x1]
@@ -288,7 +287,7 @@ def objects_gone(
             for o in objects
             if o is not picked
             and sum(r.area for r in o) < PIECE_SHARE * sum(r.area for r in picked)
-            and any(_near(r, q) for r in o for q in picked)
+            and any(_near(r, q, shape) for r in o for q in picked)
         ]
         picked = picked + [r for o in pieces for r in o]
         objects = [o for o in objects if not any(o is p for p in pieces) and o is not picked] + [picked]

@@ -84,6 +84,19 @@ def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) 
             raise PlanCollision(step.name, pair, float(traj.times[i]))
 
 
+def _backed_off(
+    kin: ArmKinematics, T: FloatArray, distance_m: float, seeds: list[FloatArray]
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The pose ``distance_m`` [m] back along ``T``'s approach axis, solved (or its half turn,
+    whichever is nearer home): its joints, that pose, and ``T`` turned the same way."""
+    T_back = T.copy()
+    T_back[:3, 3] = T[:3, 3] - distance_m * T[:3, 2]
+    q_back, T_back = solve_grasp(kin, T_back, np.array(kin.spec.home), seeds)
+    T_at = T_back.copy()
+    T_at[:3, 3] = T[:3, 3]
+    return q_back, T_back, T_at
+
+
 def plan_pick(
     kin: ArmKinematics,
     collision: CellCollisionModel | None,
@@ -110,11 +123,7 @@ def plan_pick(
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
     grasp_position = T_grasp[:3, 3]
-    T_pre = T_grasp.copy()
-    T_pre[:3, 3] = grasp_position - params.pregrasp_height_m * T_grasp[:3, 2]  # back along the approach
-    q_pre, T_pre = solve_grasp(kin, T_pre, np.array(spec.home), seeds)
-    T_grasp = T_pre.copy()
-    T_grasp[:3, 3] = grasp_position
+    q_pre, T_pre, T_grasp = _backed_off(kin, T_grasp, params.pregrasp_height_m, seeds)
     yaw = float(np.arctan2(T_grasp[1, 0], T_grasp[0, 0]))
     safe = grasp_position.copy()
     safe[2] = max(params.safe_height_m, T_pre[2, 3])
@@ -220,14 +229,11 @@ def plan_push(
     joints = spec.arm_joints
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
-    up = -params.pregrasp_height_m * T_start[:3, 2]  # back along the approach
-    T_above = T_start.copy()
-    T_above[:3, 3] = T_start[:3, 3] + up
-    q_above, T_above = solve_grasp(kin, T_above, np.array(spec.home), seeds)
-    T_down, T_end = T_above.copy(), T_above.copy()
-    T_down[:3, 3], T_end[:3, 3] = T_start[:3, 3], end_position
+    q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds)
+    T_end = T_down.copy()
+    T_end[:3, 3] = end_position
     T_rise = T_end.copy()
-    T_rise[:3, 3] = end_position + up
+    T_rise[:3, 3] = end_position + (T_above[:3, 3] - T_down[:3, 3])  # back out as it came in
     speed, accel = params.line_speed_m_s, params.line_accel_m_s2
     down = cartesian_line(kin, q_above, T_above, T_down, dt, speed, accel, "approach")
     push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, accel, "push")

@@ -17,7 +17,7 @@ import numpy.typing as npt
 
 from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
-from cell.executive.memory import Failure, FailureMemory
+from cell.executive.memory import Failure, FailureMemory, source_of
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
 from core import CellError, FailureKind, RGBDFrame, StepName
@@ -122,7 +122,6 @@ class SceneContext:
         consecutive_failures: Failed attempts since the last success (the stop rule counts them).
         empty_frames: Frames in a row that showed no object.
         pushes: Pushes begun in this scene (``controller.max_pushes_per_scene`` bounds them).
-        target: The object the ladder's rung is asked about (set while planning).
     """
 
     scene: int
@@ -139,7 +138,6 @@ class SceneContext:
     empty_frames: int = 0
     cleared: bool = False
     pushes: int = 0
-    target: Target | None = None
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""
@@ -157,7 +155,7 @@ class SceneContext:
         if target is None or (attempt.grasp is None and attempt.push is None):
             return
         grasp = attempt.grasp
-        source = "push" if grasp is None else f"{grasp.rect.source}/{grasp.kind.value}"
+        source = "push" if grasp is None else source_of(grasp)
         frame = attempt.perceived.frame
         self.memory.add(target.place, target.region, frame.depth, frame.intrinsics.fx, grasp, source)
 

@@ -51,6 +51,11 @@ class Failure:
     source: str
 
 
+def source_of(grasp: GraspPose) -> str:
+    """What proposed a grasp, as failures keep it: generator and kind (``pca/tilted``)."""
+    return f"{grasp.rect.source}/{grasp.kind.value}"
+
+
 def neighbourhood(region: Region, shape: tuple[int, ...], fx: float) -> tuple[int, int, int, int]:
     """``region``'s box grown by ``NEIGHBOURHOOD_M`` (at its top's depth, focal length ``fx``
     [px]), clipped to an image of ``shape`` [px]."""

@@ -12,9 +12,10 @@ import time
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.perceive import start_job
-from cell.executive.steps import run_step
+from cell.executive.steps import StepRun, run_step
 from cell.executive.table import Outcome
 from core import PHASE_OF_STEP, DriverError, ExecutionOutcome, FailureKind, Phase, StepName
+from motion.plan import Step
 
 DONE: dict[Phase, Outcome] = {
     Phase.APPROACH: Outcome.REACHED,
@@ -25,6 +26,23 @@ DONE: dict[Phase, Outcome] = {
     Phase.RETREAT: Outcome.RETREATED,
 }
 TRANSFER_STEPS = (StepName.TRANSFER, StepName.TRANSFER_OUT)
+
+
+async def run_recorded(ctx: SkillContext, step: Step) -> StepRun:
+    """Run one step of the attempt's plan and add its time to the attempt's record (per step,
+    and to the motion time for a trajectory).
+
+    Raises:
+        DriverError: A device failed, or the motion did not complete.
+    """
+    rig, record = ctx.rig, ctx.scene.current_attempt().record
+    run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+    record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
+    if step.trajectory is not None:
+        record.motion_s += run.duration_s
+    if run.outcome is not ExecutionOutcome.COMPLETED:
+        raise DriverError(rig.arm.name, f"step {step.name} ended {run.outcome.value}")
+    return run
 
 
 class ExecutePhase(Skill):
@@ -54,16 +72,11 @@ class ExecutePhase(Skill):
                     scene.frame, scene.frame_problem = frame, problem
             if name in TRANSFER_STEPS:
                 record.windows.setdefault("transfer_wall", [time.time(), 0.0])
-            run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+            run = await run_recorded(ctx, step)
             if name in TRANSFER_STEPS:
                 record.windows["transfer_wall"][1] = time.time()
-            record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
-            if step.trajectory is not None:
-                record.motion_s += run.duration_s
             if run.grip is not None:
                 record.grip_width_m = run.grip.width
-            if run.outcome is not ExecutionOutcome.COMPLETED:
-                raise DriverError(rig.arm.name, f"step {step.name} ended {run.outcome.value}")
             if name is StepName.CLOSE and not (run.grip is not None and run.grip.holding):
                 return self._failed(ctx, FailureKind.EMPTY_GRASP, "fingers closed on nothing")
             if name is StepName.LIFT and not await rig.holding():

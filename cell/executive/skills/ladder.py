@@ -8,7 +8,7 @@ climbs with each failure there and starts again at the bottom once the depth aro
 generator's grasp, no feasible push) hands the object to the next rung. Grasps come first across
 the objects of a frame; only when none of them can be grasped is a push chosen.
 
-Each rung is a skill: :meth:`Rung.run` plans its action on the scene's target (``ctx.scene.target``)
+Each rung is a skill: :meth:`Rung.run` plans its action on the attempt's target object
 and returns ``planned`` (a grasp), ``push_planned`` or ``failed`` (nothing on this rung).
 """
 
@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from cell.executive.context import SkillContext, Target
+from cell.executive.memory import source_of
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
@@ -33,18 +34,13 @@ from perception.types import GraspPose
 FloatArray = npt.NDArray[np.float64]
 
 
-def source_of(grasp: GraspPose) -> str:
-    """What proposed a grasp, as the memory keeps it: generator and kind (``pca/tilted``)."""
-    return f"{grasp.rect.source}/{grasp.kind.value}"  # as SceneContext.remember_failure writes it
-
-
 class Rung(Skill):
     """One rung of the ladder. ``grasping`` rungs are tried on every object before any other."""
 
     grasping: bool = False
 
     async def run(self, ctx: SkillContext) -> Outcome:
-        target = ctx.scene.target
+        target = ctx.scene.current_attempt().target
         if target is None:
             raise CellError(f"rung {self.name} without a target (a table error)")
         return await self.act(ctx, target)

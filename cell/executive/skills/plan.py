@@ -40,11 +40,24 @@ class PlanPick(Skill):
             raise CellError("the escalation ladder has no rung")
         self.ladder = list(ladder)
 
-    def rungs_of(self, target: Target) -> list[tuple[str, Rung]]:
-        """The rungs ``target`` may use this frame: from its own up to the first ``leave``-like
-        end (the last rung repeats)."""
-        first = min(len(target.failures), len(self.ladder) - 1)
-        return self.ladder[first:]
+    def rungs_of(self, target: Target, grasping: bool) -> list[tuple[str, Rung]]:
+        """The rungs ``target`` may use this frame, from its own (the last rung repeats): in the
+        grasping pass the grasping rungs it starts with, in the other pass the rest."""
+        rungs = self.ladder[min(len(target.failures), len(self.ladder) - 1) :]
+        lead = next((i for i, (_, r) in enumerate(rungs) if not r.grasping), len(rungs))
+        return rungs[:lead] if grasping else [(n, r) for n, r in rungs[lead:] if not r.grasping]
+
+    async def first_action(self, ctx: SkillContext, attempt: Attempt, targets: list[Target]) -> Outcome:
+        """Grasping rungs on every object first, then the others; the first that plans wins."""
+        for grasping in (True, False):
+            for target in targets:
+                for name, rung in self.rungs_of(target, grasping):
+                    attempt.target = target
+                    outcome = await rung.run(ctx)
+                    if outcome is not Outcome.FAILED:
+                        attempt.record.rung = name
+                        return outcome
+        return Outcome.FAILED
 
     async def run(self, ctx: SkillContext) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
@@ -53,25 +66,7 @@ class PlanPick(Skill):
             raise CellError("planning entered without a detection (a table error)")
         attempt = ctx.begin_attempt(perceived)
         record, detection = attempt.record, perceived.detection
-        targets = targets_of(ctx, attempt)
-        outcome = Outcome.FAILED
-        for grasping in (True, False):
-            for target in targets:
-                for name, rung in self.rungs_of(target):
-                    if rung.grasping != grasping:
-                        if grasping:
-                            break  # a non-grasping rung first: that object waits for the second pass
-                        continue
-                    scene.target = attempt.target = target
-                    outcome = await rung.run(ctx)
-                    if outcome is not Outcome.FAILED:
-                        record.rung = name
-                        break
-                if outcome is not Outcome.FAILED:
-                    break
-            if outcome is not Outcome.FAILED:
-                break
-        scene.target = None
+        outcome = await self.first_action(ctx, attempt, targets_of(ctx, attempt))
         for kind, _ in attempt.refusals:
             key = f"{PLANNER_REJECTION}{kind.value}"
             record.rejected[key] = record.rejected.get(key, 0) + 1

@@ -14,9 +14,9 @@ import numpy as np
 
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
-from cell.executive.steps import run_step
+from cell.executive.skills.execute import run_recorded
 from cell.executive.table import Outcome
-from core import DriverError, ExecutionOutcome, StepName
+from core import StepName
 from motion.plan import Step, check_collisions
 from motion.trajectory import cartesian_line
 
@@ -32,7 +32,7 @@ class ExecutePush(Skill):
         record, motion = attempt.record, rig.motion
         steps = [s for s in attempt.steps if s.name not in (StepName.LIFT, StepName.RETREAT)]
         for step in steps:
-            await self._run(ctx, step)
+            await run_recorded(ctx, step)
         q = (await rig.arm.joint_state()).position
         pushed = steps[-1].trajectory
         if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]
@@ -55,19 +55,9 @@ class ExecutePush(Skill):
         )
         rig.collision.set_opening(rig.kin.spec.gripper.closed_width_m)
         check_collisions(rig.collision, rise, motion.collision_step_s)  # MotionError: the cell faults
-        await self._run(ctx, rise)
+        await run_recorded(ctx, rise)
         t0 = rig.now()
         await rig.move_to_observe()
         record.phases[StepName.RETREAT] = round(rig.now() - t0, 4)
         record.motion_s += rig.now() - t0
         return Outcome.PUSHED
-
-    @staticmethod
-    async def _run(ctx: SkillContext, step: Step) -> None:
-        rig, record = ctx.rig, ctx.scene.current_attempt().record
-        run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
-        record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
-        if step.trajectory is not None:
-            record.motion_s += run.duration_s
-        if run.outcome is not ExecutionOutcome.COMPLETED:
-            raise DriverError(rig.arm.name, f"step {step.name} ended {run.outcome.value}")
