@@ -50,7 +50,7 @@ gripper:
 
 
 motion:
-  safe_height_m: 0.20               # YuMi's short arm: transfer lower, away from the wrist singularity
+  safe_height_m: 0.30               # the highest transfer; YuMi's carried objects clear the rims lower when they can
   place_height_m: 0.12
 
 controller:

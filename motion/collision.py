@@ -58,6 +58,8 @@ class CellCollisionModel:
                 geom.addCollisionPair(pin.CollisionPair(r, b))
         self.geom = geom
         self.data = pin.GeometryData(geom)
+        self._world_boxes = [(box.name, *_coal_box(box, margin_m)) for box in boxes]
+        self.margin_m = margin_m
         self.names = [g.name for g in geom.geometryObjects]
         # The fingers' geometry as built (locked fully open) and the way each one closes: along
         # the palm's x, inwards (the left finger opens along -x, the right along +x).
@@ -92,6 +94,32 @@ class CellCollisionModel:
                 pair = self.geom.collisionPairs[k]
                 return self.names[pair.first], self.names[pair.second]
         return None
+
+    def held_collision(
+        self, q: FloatArray, size_xy_m: tuple[float, float], below_m: float, extra: list[CellBox]
+    ) -> tuple[str, str] | None:
+        """The first cell box (or one of ``extra``) that a carried object meets at joints ``q``.
+
+        The object is a box hanging ``below_m`` [m] below the TCP along its approach axis,
+        ``size_xy_m`` [m] across it; None when it meets nothing (or there is nothing to carry).
+        """
+        if below_m <= 0.0:
+            return None
+        T = self.kin.fk(q)
+        centre = T[:3, 3] + 0.5 * below_m * T[:3, 2]
+        shape = coal.Box(*size_xy_m, below_m)
+        placement = coal.Transform3s(T[:3, :3], centre)
+        boxes = self._world_boxes + [(b.name, *_coal_box(b, self.margin_m)) for b in extra]
+        for name, box, at in boxes:
+            if coal.collide(shape, placement, box, at, coal.CollisionRequest(), coal.CollisionResult()):
+                return "held_object", f"cell/{name}"
+        return None
+
+
+def _coal_box(box: CellBox, margin_m: float) -> tuple[coal.Box, coal.Transform3s]:
+    """``box`` inflated by ``margin_m`` [m] each side, and its world placement."""
+    shape = coal.Box(*(s + 2 * margin_m for s in box.size))
+    return shape, coal.Transform3s(box.T_world_box[:3, :3].copy(), box.T_world_box[:3, 3].copy())
 
 
 def bin_boxes(

@@ -1,16 +1,21 @@
-"""Pick-and-place plans, checked in full before anything moves.
+"""Pick-and-place plans, checked in full before anything moves, blended where the arm need not stop.
 
-observe -> pre-grasp back along the grasp's approach axis -> straight approach (vertical, or
-tilted as the grasp is) -> close -> straight lift to the safe height -> transfer above the place
-bin -> open -> retreat to observe. Every sample of every segment is within the joint limits
-(Ruckig extrema and line checks), every pose was reached by IK, and configurations every
-``collision_step_s`` are checked against the cell model, the fingers at the opening each step
-plans (the grasp's opening plus the hand model's margin until the release, fully open after).
+from wherever the arm is (observe, or the last release when the next grasp was known) -> the
+pre-grasp back along the grasp's approach axis, passed in motion (the gripper opening meanwhile)
+-> straight approach, slowing to rest at the grasp -> close -> straight lift, leaving it moving ->
+transfer above the place bin, as low as the carried object clears the rims and what stays in the
+bin -> release on arrival -> retreat to observe (the controller may skip it and plan the next pick
+from here). Every sample of every segment is within the joint limits (Ruckig extrema, line
+checks of positions, speeds and accelerations), every pose was reached by IK, and configurations
+every ``collision_step_s`` are checked against the cell model, the fingers at the opening each
+step plans and the carried object as a box below the TCP on the transfer.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,12 +23,13 @@ import numpy.typing as npt
 from pydantic import Field
 
 from core import JointTrajectory, StepName
+from core.layout import CellLayout
 from core.params import StrictParams
-from motion.collision import CellCollisionModel
-from motion.errors import LimitViolation, PlanCollision
-from motion.ik import solve, solve_grasp, top_down
+from motion.collision import CellBox, CellCollisionModel
+from motion.errors import LimitViolation, MotionError, PlanCollision
+from motion.ik import solve_grasp, top_down
 from motion.kinematics import ArmKinematics
-from motion.trajectory import cartesian_line, joint_move
+from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -32,23 +38,61 @@ class PlanParams(StrictParams):
     """Heights [m] above the grasp or the table, speeds as a share of the joint limits."""
 
     pregrasp_height_m: float = Field(0.10, gt=0.0, description="pre-grasp above the grasp [m]")
-    safe_height_m: float = Field(0.30, gt=0.0, description="transfer height above the table [m]")
-    place_height_m: float = Field(0.20, gt=0.0, description="release height above the place bin [m]")
-    speed_scale: float = Field(0.5, gt=0.0, le=1.0, description="share of the joint limits")
-    line_speed_m_s: float = Field(0.25, gt=0.0, le=2.0)
-    line_accel_m_s2: float = Field(1.0, gt=0.0, le=10.0)
+    safe_height_m: float = Field(
+        0.30,
+        gt=0.0,
+        description="highest transfer height above the table [m]; a carried object's transfer is "
+        "as low as the collision model allows",
+    )
+    place_height_m: float = Field(
+        0.20,
+        gt=0.0,
+        description="highest release above the place point [m]; a carried object is released as "
+        "low as it clears the place bin's rim",
+    )
+    speed_scale: float = Field(1.0, gt=0.0, le=1.0, description="share of the joint limits")
+    line_speed_m_s: float = Field(0.25, gt=0.0, le=2.0, description="straight lines from rest to rest")
+    blend_speed_m_s: float = Field(
+        0.4,
+        ge=0.0,
+        le=2.0,
+        description="TCP speed where a joint move hands over to a straight line (the approach's "
+        "entry, the lift's exit) [m/s]; 0 stops there",
+    )
+    line_accel_m_s2: float = Field(2.0, gt=0.0, le=10.0)
+    carry_accel_scale: float = Field(
+        1.0,
+        gt=0.0,
+        le=1.0,
+        description="share of the joint acceleration and jerk limits the transfer uses while carrying",
+    )
+    clearance_m: float = Field(
+        0.03, ge=0.0, le=0.2, description="a carried object above the rims and the bin's contents [m]"
+    )
+    release_gap_m: float = Field(
+        0.01,
+        ge=0.0,
+        le=0.2,
+        description="to release, the fingers open to the grasp's approach opening plus this [m] "
+        "(an object that turned in the grip may hold them as wide as that opening)",
+    )
     control_dt_s: float = Field(1.0 / 120.0, gt=0.0, le=0.1)
     collision_step_s: float = Field(0.02, gt=0.0)
 
 
 @dataclass(frozen=True)
 class Step:
-    """One step of a plan: a trajectory, or a gripper action (``open`` to a width [m], ``close``)."""
+    """One step of a plan: a trajectory, or a gripper action (``open`` to a width [m], ``close``).
+
+    ``overlap``: a gripper action that runs while the next step's motion does (awaited before
+    the step after that one); its collision check covered the fingers' whole sweep.
+    """
 
     name: StepName
     trajectory: JointTrajectory | None = None
     gripper: str = ""
     width_m: float = 0.0
+    overlap: bool = False
 
 
 @dataclass
@@ -65,11 +109,81 @@ class PickPlan:
         return next(s for s in self.steps if s.name == name)
 
 
-OPEN_AFTER = (StepName.RELEASE, StepName.RETREAT)  # the fingers are fully open from the release on
+@dataclass(frozen=True)
+class Carry:
+    """What a pick carries out of the bin and what it must clear (all from the layout and the frame).
+
+    Attributes:
+        held_size_m: (x, y) extents of the carried object across the TCP's approach axis [m].
+        held_below_m: How far it may hang below the TCP along the approach axis [m].
+        pick_rim_z, place_rim_z: Heights of the bins' rims [m], world.
+        contents: The pick bin's inside up to the top of what stays in it (None: nothing stays).
+    """
+
+    held_size_m: tuple[float, float]
+    held_below_m: float
+    pick_rim_z: float
+    place_rim_z: float
+    contents: CellBox | None
+
+    @classmethod
+    def of(
+        cls,
+        layout: CellLayout,
+        held_size_m: tuple[float, float],
+        held_below_m: float,
+        contents_height_m: float,
+    ) -> Carry:
+        """The carry of an object in ``layout``'s pick bin; ``contents_height_m`` [m] is the top of
+        the tallest thing left in the bin above its floor (0: empty)."""
+        pick, place = layout.pick_bin, layout.place_bin
+        contents = None
+        if contents_height_m > 0.0:
+            T = np.eye(4)
+            T[:3, 3] = (*pick.center, pick.floor_thickness + contents_height_m / 2)
+            contents = CellBox("pick_bin_contents", (*pick.inner_size, contents_height_m), T)
+        return cls(
+            held_size_m,
+            max(held_below_m, 0.0),
+            pick.floor_thickness + pick.wall_height,
+            place.floor_thickness + place.wall_height,
+            contents,
+        )
+
+    def lift_heights(self, grasp_z: float, params: PlanParams) -> list[float]:
+        """TCP heights [m] to end the lift at, lowest first: the carried object's bottom above the
+        rim and the contents by the clearance, then higher by 5 cm up to the safe height."""
+        top = max(self.pick_rim_z, self.contents_top_z)
+        lowest = max(top + self.held_below_m + params.clearance_m, grasp_z + params.clearance_m)
+        heights = [lowest]
+        while heights[-1] + 0.05 < params.safe_height_m:
+            heights.append(heights[-1] + 0.05)
+        if heights[-1] < params.safe_height_m:
+            heights.append(params.safe_height_m)
+        return heights
+
+    @property
+    def contents_top_z(self) -> float:
+        """Top of what stays in the pick bin [m], world (its floor when nothing stays)."""
+        if self.contents is None:
+            return 0.0
+        return float(self.contents.T_world_box[2, 3] + self.contents.size[2] / 2)
+
+    def release_z(self, place_z: float, params: PlanParams) -> float:
+        """TCP height [m] to release at: the object's bottom clear of the place bin's rim, within
+        the place point and the place height above it."""
+        low = self.place_rim_z + self.held_below_m + params.clearance_m
+        return float(np.clip(low, place_z, place_z + params.place_height_m))
 
 
-def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) -> None:
-    """Raises PlanCollision at the first sampled configuration of ``step`` inside the cell.
+OPEN_AFTER = (StepName.RELEASE, StepName.RETREAT)  # the fingers stand at the release width from it on
+
+
+def check_collisions(
+    collision: CellCollisionModel, step: Step, every_s: float, carry: Carry | None = None
+) -> None:
+    """Raises PlanCollision at the first sampled configuration of ``step`` inside the cell (with
+    ``carry``: its carried object too, against the cell and the bin's contents).
 
     The fingers are where the step has them: ``collision``'s opening is set by the caller.
     """
@@ -80,21 +194,186 @@ def check_collisions(collision: CellCollisionModel, step: Step, every_s: float) 
     indices = [*list(range(0, len(traj.times), stride)), len(traj.times) - 1]
     for i in indices:
         pair = collision.first_collision(traj.positions[i])
+        if pair is None and carry is not None:
+            extra = [carry.contents] if carry.contents is not None else []
+            pair = collision.held_collision(traj.positions[i], carry.held_size_m, carry.held_below_m, extra)
         if pair is not None:
             raise PlanCollision(step.name, pair, float(traj.times[i]))
 
 
 def _backed_off(
-    kin: ArmKinematics, T: FloatArray, distance_m: float, seeds: list[FloatArray]
+    kin: ArmKinematics, T: FloatArray, distance_m: float, seeds: list[FloatArray], q_near: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The pose ``distance_m`` [m] back along ``T``'s approach axis, solved (or its half turn,
-    whichever is nearer home): its joints, that pose, and ``T`` turned the same way."""
+    whichever is nearer ``q_near``, the joints the move starts from): its joints, that pose, and
+    ``T`` turned the same way."""
     T_back = T.copy()
     T_back[:3, 3] = T[:3, 3] - distance_m * T[:3, 2]
-    q_back, T_back = solve_grasp(kin, T_back, np.array(kin.spec.home), seeds)
+    q_back, T_back = solve_grasp(kin, T_back, q_near, seeds)
+    q_back = refine(kin, q_back, T_back)  # the straight line from here starts exactly on it
     T_at = T_back.copy()
     T_at[:3, 3] = T[:3, 3]
     return q_back, T_back, T_at
+
+
+def _approach(
+    kin: ArmKinematics,
+    q_start: FloatArray,
+    q_pre: FloatArray,
+    T_pre: FloatArray,
+    T_grasp: FloatArray,
+    params: PlanParams,
+) -> tuple[JointTrajectory, JointTrajectory]:
+    """The joint move to the pre-grasp and the straight approach from it: handed over at the blend
+    speed where Ruckig can reach that motion within the limits, else stopping at the pre-grasp."""
+    dt, scale, joints = params.control_dt_s, params.speed_scale, kin.spec.arm_joints
+    speed, accel = params.line_speed_m_s, params.line_accel_m_s2
+    if params.blend_speed_m_s > 0.0:
+        with contextlib.suppress(MotionError):
+            blend = params.blend_speed_m_s
+            line = cartesian_line(
+                kin, q_pre, T_pre, T_grasp, dt, max(speed, blend), accel, "approach", start_speed=blend
+            )
+            move = joint_move(
+                q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp", v_goal=line.velocities[0]
+            )
+            return move, line
+    line = cartesian_line(kin, q_pre, T_pre, T_grasp, dt, speed, accel, "approach")
+    return joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp"), line
+
+
+def _to_grasp(
+    kin: ArmKinematics, q_start: FloatArray, T_grasp: FloatArray, seeds: list[FloatArray], params: PlanParams
+) -> tuple[JointTrajectory, JointTrajectory, FloatArray]:
+    """The move to the pre-grasp and the approach: solved from the start joints (the grasp's half
+    turn nearer them: the wrist turns least), else from home (the branch further from the joint
+    limits: a redundant arm's IK lands elsewhere); with the TCP pose at closing that was used."""
+    first: MotionError | None = None
+    tried: list[FloatArray] = []
+    for q_near in (q_start, np.array(kin.spec.home)):
+        try:
+            q_pre, T_pre, T_at = _backed_off(kin, T_grasp, params.pregrasp_height_m, seeds, q_near)
+            if any(np.allclose(q_pre, q) for q in tried):
+                continue
+            tried.append(q_pre)
+            pregrasp, approach = _approach(kin, q_start, q_pre, T_pre, T_at, params)
+            return pregrasp, approach, T_at
+        except MotionError as exc:
+            first = first or exc
+    assert first is not None
+    raise first
+
+
+def _lift_and_transfer(
+    kin: ArmKinematics,
+    collision: CellCollisionModel | None,
+    q_grasp: FloatArray,
+    T_grasp: FloatArray,
+    q_place: FloatArray,
+    width_m: float,
+    params: PlanParams,
+    carry: Carry | None,
+) -> tuple[JointTrajectory, JointTrajectory]:
+    """The lift and the transfer to ``q_place``: the lift ends at the lowest height from which the
+    checked transfer clears the cell (with ``carry``; else at the safe height), still rising at
+    the blend speed where the transfer can start from that motion (else at rest)."""
+    dt, scale, joints = params.control_dt_s, params.speed_scale, kin.spec.arm_joints
+    grasp_z = float(T_grasp[2, 3])
+    heights = (
+        carry.lift_heights(grasp_z, params) if carry is not None else [max(params.safe_height_m, grasp_z)]
+    )
+    first: MotionError | None = None
+    for z in heights:
+        T_lift = T_grasp.copy()
+        T_lift[2, 3] = z
+        # Leaving in motion first (faster); from rest only where that is refused or collides.
+        for end_speed in (params.blend_speed_m_s, 0.0) if params.blend_speed_m_s > 0 else (0.0,):
+            try:
+                lift = cartesian_line(
+                    kin,
+                    q_grasp,
+                    T_grasp,
+                    T_lift,
+                    dt,
+                    max(params.line_speed_m_s, end_speed),
+                    params.line_accel_m_s2,
+                    "lift",
+                    end_speed=end_speed,
+                )
+                v_start = lift.velocities[-1] if np.any(lift.velocities[-1]) else None
+                transfer = joint_move(
+                    lift.positions[-1],
+                    q_place,
+                    kin.limits,
+                    joints,
+                    dt,
+                    scale,
+                    "transfer",
+                    v_start=v_start,
+                    accel_scale=params.carry_accel_scale,
+                )
+                if collision is not None:
+                    collision.set_opening(width_m)
+                    check_collisions(collision, Step(StepName.LIFT, lift), params.collision_step_s)
+                    check_collisions(
+                        collision, Step(StepName.TRANSFER, transfer), params.collision_step_s, carry
+                    )
+                return lift, transfer
+            except (LimitViolation, PlanCollision) as exc:
+                first = first or exc
+    assert first is not None, "no lift height to try"
+    raise first
+
+
+RELEASE_TURN_STEPS = 4  # release yaws tried between the grasp's and the hand's at observe
+FREE_TURN_SLACK = 1.02  # a turn of the wrist is free while the transfer takes no longer than this
+
+
+def _release_joints(
+    kin: ArmKinematics,
+    above_place: FloatArray,
+    q_grasp: FloatArray,
+    grasp_yaw: float,
+    seeds: list[FloatArray],
+    params: PlanParams,
+    release_clear: Callable[[FloatArray], bool] | None = None,
+) -> FloatArray:
+    """Joints to release at ``above_place`` (3,) [m], hand vertical: at the yaw nearest the hand's
+    yaw at observe that the transfer can turn to for free (no longer than not turning at all);
+    with ``release_clear`` (joints -> whether the arm there is out of the camera's view), the
+    clear yaw of those, else the clear yaw with the shortest transfer, else as without it.
+
+    A release at the grasp's yaw would leave the whole turn back to the next pre-grasp (up to a
+    quarter turn, longer than the swing between the bins); the swing hides part of it. A release
+    out of the camera's view lets the next frame be taken before the arm retreats.
+    """
+    observe = np.array(kin.spec.observe)
+    T_observe = kin.fk(observe)
+    neutral = float(np.arctan2(T_observe[1, 0], T_observe[0, 0]))
+    turn = (neutral - grasp_yaw + np.pi / 2) % np.pi - np.pi / 2  # the hand's half-turn symmetry
+    dt, scale, joints = params.control_dt_s, params.speed_scale, kin.spec.arm_joints
+    options: list[tuple[float, FloatArray]] = []  # (transfer duration [s], joints), grasp yaw first
+    for k in range(RELEASE_TURN_STEPS + 1):
+        yaw = grasp_yaw + turn * k / RELEASE_TURN_STEPS
+        try:
+            # The half turn nearer observe: the wrist comes back toward where it started, so
+            # pick after pick it cannot wind up against its limits.
+            q, _ = solve_grasp(kin, top_down(above_place, yaw), observe, [q_grasp, *seeds])
+        except MotionError:
+            continue
+        options.append((joint_move(q_grasp, q, kin.limits, joints, dt, scale, "transfer").duration, q))
+    if not options:  # no yaw reachable: the grasp's own yaw says why
+        return solve_grasp(kin, top_down(above_place, grasp_yaw), q_grasp, seeds)[0]
+    base = options[0][0]
+    free = list(itertools.takewhile(lambda o: o[0] <= FREE_TURN_SLACK * base, options)) or options[:1]
+    if release_clear is not None:
+        clear = [o for o in options if release_clear(o[1])]
+        clear_free = [o for o in free if release_clear(o[1])]
+        if clear_free:
+            return clear_free[-1][1]
+        if clear:
+            return min(clear, key=lambda o: o[0])[1]
+    return free[-1][1]
 
 
 def plan_pick(
@@ -105,14 +384,24 @@ def plan_pick(
     opening_m: float,
     place_position: FloatArray,
     params: PlanParams | None = None,
+    carry: Carry | None = None,
+    width_now_m: float | None = None,
+    release_clear: Callable[[FloatArray], bool] | None = None,
 ) -> PickPlan:
     """The whole pick and place, checked.
 
     Args:
+        q_start: Joints the plan starts from, at rest [rad].
         T_grasp: (4, 4) TCP pose at closing, world: z the approach, x the closing direction
             (:func:`core.gripper.grasp_frame`); its half turn about z is used if nearer.
         opening_m: Opening to approach with [m] (clipped to the stroke).
         place_position: TCP above the place bin where the object is released [m], world.
+        carry: The carried object and the bins it must clear (None: the transfer at the safe height
+            and the release at the place height, the object unmodelled).
+        width_now_m: The fingers' opening at the start [m] (None: fully open); they move to
+            ``opening_m`` during the joint move to the pre-grasp where that sweep is clear.
+        release_clear: Whether the arm at given joints leaves the camera's view (a release
+            there lets the next frame be taken at once); None: not considered.
 
     Raises:
         Unreachable, LimitViolation, PlanCollision: The first check that fails.
@@ -122,87 +411,63 @@ def plan_pick(
     joints = spec.arm_joints
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
-    grasp_position = T_grasp[:3, 3]
-    q_pre, T_pre, T_grasp = _backed_off(kin, T_grasp, params.pregrasp_height_m, seeds)
+    pregrasp, approach, T_grasp = _to_grasp(kin, q_start, T_grasp, seeds, params)
     yaw = float(np.arctan2(T_grasp[1, 0], T_grasp[0, 0]))
-    safe = grasp_position.copy()
-    safe[2] = max(params.safe_height_m, T_pre[2, 3])
-    T_safe = T_grasp.copy()
-    T_safe[:3, 3] = safe
-    approach = cartesian_line(
-        kin, q_pre, T_pre, T_grasp, dt, params.line_speed_m_s, params.line_accel_m_s2, "approach"
-    )
     q_grasp = approach.positions[-1]
-    # Two ways to go from the grasp to above the place bin; the faster is kept: stop at the safe
-    # height, or end the lift still rising at half the line speed and start the transfer from that
-    # motion (refused outright when braking from it would leave a joint limit).
-    lift_rest = cartesian_line(
-        kin, q_grasp, T_grasp, T_safe, dt, params.line_speed_m_s, params.line_accel_m_s2, "lift"
-    )
-    lift_moving = cartesian_line(
-        kin,
-        q_grasp,
-        T_grasp,
-        T_safe,
-        dt,
-        params.line_speed_m_s,
-        params.line_accel_m_s2,
-        "lift",
-        end_speed=0.5 * params.line_speed_m_s,
-    )
-    above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
-    q_place = solve(kin, top_down(above_place, yaw), lift_rest.positions[-1], seeds)
-    options = [
-        (lift_rest, joint_move(lift_rest.positions[-1], q_place, kin.limits, joints, dt, scale, "transfer"))
-    ]
-    with contextlib.suppress(LimitViolation):
-        options.append(
-            (
-                lift_moving,
-                joint_move(
-                    lift_moving.positions[-1],
-                    q_place,
-                    kin.limits,
-                    joints,
-                    dt,
-                    scale,
-                    "transfer",
-                    v_start=lift_moving.velocities[-1],
-                ),
-            )
-        )
-    lift, transfer = min(options, key=lambda o: o[0].duration + o[1].duration)
     width = spec.gripper.clamp_width(opening_m)
-    plan = PickPlan(
-        steps=[
-            Step(StepName.OPEN, gripper="open", width_m=width),
-            Step(StepName.PREGRASP, joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp")),
-            Step(StepName.APPROACH, approach),
-            Step(StepName.CLOSE, gripper="close"),
-            Step(StepName.LIFT, lift),
-            Step(StepName.TRANSFER, transfer),
-            Step(StepName.RELEASE, gripper="open", width_m=spec.gripper.max_width_m),
-            Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
-        ],
-        grasp_yaw=yaw,
-        T_grasp=T_grasp,
-    )
-    _check_plan(collision, plan, spec.gripper.max_width_m, width, params)
-    return plan
+    release_width = spec.gripper.clamp_width(width + params.release_gap_m)
+    above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
+    if carry is not None:
+        above_place[2] = carry.release_z(float(place_position[2]), params)
+    q_place = _release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
+    lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
+    start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
+    steps = [
+        Step(StepName.OPEN, gripper="open", width_m=width, overlap=True),
+        Step(StepName.PREGRASP, pregrasp),
+        Step(StepName.APPROACH, approach),
+        Step(StepName.CLOSE, gripper="close"),
+        Step(StepName.LIFT, lift),
+        Step(StepName.TRANSFER, transfer),
+        Step(StepName.RELEASE, gripper="open", width_m=release_width),
+        Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
+    ]
+    if collision is not None:
+        # The fingers sweep from where they are to the grasp's opening during the pre-grasp move:
+        # checked at the wider of the two; where that sweep is not clear they open first.
+        checked = [StepName.LIFT, StepName.TRANSFER]
+        collision.set_opening(max(start_width, width))
+        try:
+            check_collisions(collision, steps[1], params.collision_step_s)
+            checked.append(StepName.PREGRASP)
+        except PlanCollision:
+            steps[0] = Step(StepName.OPEN, gripper="open", width_m=width)
+        _check_plan(collision, steps, width, release_width, params, skip=tuple(checked))
+    return PickPlan(steps=steps, grasp_yaw=yaw, T_grasp=T_grasp)
 
 
 def _check_plan(
-    collision: CellCollisionModel | None, plan: PickPlan, open_m: float, width_m: float, params: PlanParams
+    collision: CellCollisionModel | None,
+    steps: list[Step],
+    width_m: float,
+    after_m: float,
+    params: PlanParams,
+    skip: tuple[StepName, ...] = (),
 ) -> None:
-    """Every step against the cell model, the fingers at ``width_m`` until the release and
-    ``open_m`` from it on."""
+    """Every step but ``skip`` (checked already) against the cell model, the fingers at
+    ``width_m`` until the release and ``after_m`` from it on (without the hand model's margin)."""
     if collision is not None:
-        for step in plan.steps:
+        for step in steps:
+            if step.name in skip:
+                continue
             if step.name in OPEN_AFTER:
-                collision.set_opening(open_m, margin=False)
+                collision.set_opening(after_m, margin=False)
             else:
                 collision.set_opening(width_m)
             check_collisions(collision, step, params.collision_step_s)
+
+
+PUSH_ACCEL_M_S2 = 1.0  # the push stroke is contact: it speeds up no harder than this [m/s^2]
 
 
 def plan_push(
@@ -229,14 +494,15 @@ def plan_push(
     joints = spec.arm_joints
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
-    q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds)
+    q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds, q_start)
     T_end = T_down.copy()
     T_end[:3, 3] = end_position
     T_rise = T_end.copy()
     T_rise[:3, 3] = end_position + (T_above[:3, 3] - T_down[:3, 3])  # back out as it came in
     speed, accel = params.line_speed_m_s, params.line_accel_m_s2
     down = cartesian_line(kin, q_above, T_above, T_down, dt, speed, accel, "approach")
-    push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, accel, "push")
+    stroke_accel = min(accel, PUSH_ACCEL_M_S2)
+    push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, stroke_accel, "push")
     rise = cartesian_line(kin, push.positions[-1], T_end, T_rise, dt, speed, accel, "lift")
     closed = spec.gripper.closed_width_m
     plan = PickPlan(
@@ -254,5 +520,5 @@ def plan_push(
         grasp_yaw=float(np.arctan2(T_down[1, 0], T_down[0, 0])),
         T_grasp=T_down,
     )
-    _check_plan(collision, plan, closed, closed, params)
+    _check_plan(collision, plan.steps, closed, closed, params)
     return plan

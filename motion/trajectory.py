@@ -43,8 +43,12 @@ def joint_move(
     name: str = "move",
     v_start: FloatArray | None = None,
     v_goal: FloatArray | None = None,
+    accel_scale: float = 1.0,
 ) -> JointTrajectory:
     """Time-optimal, jerk-limited move from rest (or ``v_start``) to ``q_goal``, sampled every ``dt``.
+
+    ``speed_scale`` scales every limit; ``accel_scale`` the acceleration and jerk limits once more
+    (a gentler move at full speed: carrying an object).
 
     Raises:
         LimitViolation: The move would leave a joint's position limits.
@@ -59,8 +63,8 @@ def joint_move(
     inp.target_velocity = list(v_goal) if v_goal is not None else [0.0] * n
     inp.target_acceleration = [0.0] * n
     inp.max_velocity = list(limits.velocity * speed_scale)
-    inp.max_acceleration = list(limits.acceleration * speed_scale)
-    inp.max_jerk = list(limits.jerk * speed_scale)
+    inp.max_acceleration = list(limits.acceleration * speed_scale * accel_scale)
+    inp.max_jerk = list(limits.jerk * speed_scale * accel_scale)
     trajectory = ruckig.Trajectory(n)
     try:
         result = ruckig.Ruckig(n).calculate(inp, trajectory)
@@ -68,7 +72,7 @@ def joint_move(
         # Ruckig's step 1 fails numerically when a displacement sits exactly on the boundary
         # between two profile types (e.g. 0.1 rad at a = 5, j = 50: d = 2 a^3 / j^2); a jerk
         # limit 0.1 % lower moves it off the boundary (pantor/ruckig#90).
-        inp.max_jerk = list(limits.jerk * speed_scale * JERK_RETRY_SCALE)
+        inp.max_jerk = list(limits.jerk * speed_scale * accel_scale * JERK_RETRY_SCALE)
         trajectory = ruckig.Trajectory(n)
         try:
             result = ruckig.Ruckig(n).calculate(inp, trajectory)
@@ -96,31 +100,66 @@ def quintic_duration(length: float, v_max: float, a_max: float) -> float:
     return max(1.875 * length / v_max, float(np.sqrt(5.7735 * length / a_max)))
 
 
-def time_law(tau: FloatArray, w: float) -> FloatArray:
-    """Quintic s(tau) on [0, 1]: s, s', s'' = 0 at 0; s = 1, s' = w, s'' = 0 at 1 (w = 0: min-jerk)."""
-    return np.asarray((10 - 4 * w) * tau**3 + (7 * w - 15) * tau**4 + (6 - 3 * w) * tau**5)
+def time_law(tau: FloatArray, w1: float, w0: float = 0.0) -> FloatArray:
+    """Quintic s(tau) on [0, 1]: s = 0, s' = w0, s'' = 0 at 0; s = 1, s' = w1, s'' = 0 at 1.
+
+    ``w0 = w1 = 0`` is the minimum-jerk profile; a non-zero ``w0`` enters the line moving (a
+    blend from the joint move before it), a non-zero ``w1`` leaves it moving.
+    """
+    # s = w0 tau + a3 tau^3 + a4 tau^4 + a5 tau^5 with the three end conditions at tau = 1.
+    a3, a4, a5 = np.linalg.solve(
+        np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]]),
+        np.array([1.0 - w0, w1 - w0, 0.0]),
+    )
+    return np.asarray(w0 * tau + a3 * tau**3 + a4 * tau**4 + a5 * tau**5)
 
 
-def line_duration(length: float, v_max: float, a_max: float, end_speed: float = 0.0) -> float:
+def line_duration(
+    length: float, v_max: float, a_max: float, end_speed: float = 0.0, start_speed: float = 0.0
+) -> float:
     """Shortest duration [s] of :func:`time_law` over ``length`` [m] within the speed and acceleration.
 
-    Ending in motion lets the line finish sooner than the rest-to-rest profile; the shortest
-    duration is found on a grid of candidates (the law's peaks have no simple closed form).
+    Entering or leaving in motion lets the line finish sooner than the rest-to-rest profile; the
+    shortest duration is found on a grid of candidates (the law's peaks have no simple closed
+    form), the time law staying monotonic.
     """
     rest = quintic_duration(length, v_max, a_max)
-    if end_speed <= 0.0 or length <= 0.0:
+    if (end_speed <= 0.0 and start_speed <= 0.0) or length <= 0.0:
         return rest
     tau = np.linspace(0.0, 1.0, 101)
     best = rest
-    for duration in np.linspace(rest, 0.4 * rest, 31):
-        w = end_speed * duration / length
-        s = time_law(tau, w)
-        speed = np.gradient(s, tau) * length / duration
-        accel = np.gradient(speed, tau) / duration
-        if np.any(np.diff(s) < 0) or speed.max() > v_max or np.abs(accel).max() > a_max * 1.02:
+    for duration in np.linspace(rest, 0.2 * rest, 41):
+        if not _law_within(tau, length, float(duration), v_max, a_max, end_speed, start_speed):
             break
         best = float(duration)
     return best
+
+
+def _law_within(
+    tau: FloatArray,
+    length: float,
+    duration: float,
+    v_max: float,
+    a_max: float,
+    end_speed: float,
+    start_speed: float,
+) -> bool:
+    s = time_law(tau, end_speed * duration / length, start_speed * duration / length)
+    speed = np.gradient(s, tau) * length / duration
+    accel = np.gradient(speed, tau) / duration
+    return not (np.any(np.diff(s) < 0) or speed.max() > v_max * 1.001 or np.abs(accel).max() > a_max * 1.02)
+
+
+# IK along straight lines, tight: residuals that differ sample to sample would be joint jitter
+# (1 mrad at 120 Hz reads as 14 rad/s^2 of acceleration); warm-started, they cost an iteration or
+# two. A line's first joints must meet it too (``refine``), or the first step jumps.
+LINE_IK = IKParams(tol_position_m=1e-6, tol_rotation_rad=1e-5, max_iterations=100)
+
+
+def refine(kin: ArmKinematics, q: FloatArray, T: FloatArray) -> FloatArray:
+    """``q`` moved onto ``T`` within the line tolerances (a solve to the usual ones is near it)."""
+    refined, e_pos, e_rot = solve_from(kin, T, q, LINE_IK)
+    return refined if e_pos < 1e-4 and e_rot < 1e-3 else np.asarray(q, dtype=float)
 
 
 RETIME_SLACK = 1.05  # a retimed line keeps this much below the fastest joint's limit
@@ -136,18 +175,23 @@ def cartesian_line(
     accel: float,
     name: str = "line",
     end_speed: float = 0.0,
-    retime: bool = True,
+    retimes: int = 3,
+    start_speed: float = 0.0,
 ) -> JointTrajectory:
     """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
 
     ``q_start`` must reach ``T_start``: it is the line's first sample unchanged, so segments join
     exactly. Each sample's IK starts from the previous one, so the joints follow one branch. A quintic
-    time law (zero speed and acceleration at the start, zero acceleration and ``end_speed`` [m/s]
-    at the end; the minimum-jerk profile when ``end_speed`` is 0) keeps speed [m/s] and
-    acceleration [m/s^2] near the given values, so the next segment can start moving.
+    time law (zero acceleration at both ends, ``start_speed`` and ``end_speed`` [m/s] there; the
+    minimum-jerk profile when both are 0) keeps speed [m/s] and acceleration [m/s^2] near the
+    given values, so the segment before may hand over in motion and the next may start moving.
+    The velocities at a moving end are read off the samples (the joint move before or after
+    hands over at exactly those).
 
-    A line that ends at rest and whose joints would outrun their speed limits (near a
-    singularity) is planned once more, slower by the ratio it exceeded them (``retime``).
+    A line whose joints would outrun their speed or acceleration limits (near a singularity, or a
+    fast line the wrist cannot follow) is planned once more, slower by the ratio it exceeded them
+    (its end speeds too, so the hand-overs stay), up to ``retimes`` times (finite differences of
+    the IK samples do not scale exactly with the time law).
 
     Raises:
         Unreachable: IK fails along the line.
@@ -155,12 +199,14 @@ def cartesian_line(
     """
     p0, p1 = T_start[:3, 3], T_end[:3, 3]
     length = float(np.linalg.norm(p1 - p0))
-    duration = max(line_duration(length, speed, accel, end_speed), dt)
-    times = np.arange(0.0, duration + 1e-9, dt)
-    if times[-1] < duration - 1e-9:
-        times = np.append(times, duration)
-    s = time_law(times / duration, end_speed * duration / length if length > 0 else 0.0)
-    params = IKParams(max_iterations=100)
+    # A whole number of control periods (never shorter than the time law allows): even samples,
+    # so the speeds and accelerations checked below are those a controller will see.
+    steps = max(1, int(np.ceil(line_duration(length, speed, accel, end_speed, start_speed) / dt - 1e-9)))
+    duration = steps * dt
+    times: FloatArray = np.arange(steps + 1, dtype=float) * dt
+    w = (end_speed * duration / length, start_speed * duration / length) if length > 0 else (0.0, 0.0)
+    s = time_law(times / duration, *w)
+    params = LINE_IK
     q = np.asarray(q_start, dtype=float)
     positions = np.empty((len(times), kin.n))
     positions[0] = q  # the line starts where the arm is (q_start reaches T_start)
@@ -171,32 +217,61 @@ def cartesian_line(
         if e_pos > 1e-3 or e_rot > 1e-2:
             raise Unreachable(f"line {name!r} at s = {si:.2f}", f"IK error {e_pos:.4f} m along the line")
         positions[i] = q
+    # Velocities from the samples themselves (second order at the ends too): a redundant arm's IK
+    # picks its own null-space motion, which the Jacobian's pseudo-inverse would not match.
     velocities: FloatArray = (
-        np.asarray(np.gradient(positions, times, axis=0)) if len(times) > 1 else np.zeros_like(positions)
+        np.asarray(np.gradient(positions, times, axis=0, edge_order=2))
+        if len(times) > 2
+        else np.zeros_like(positions)
     )
+    if not start_speed:
+        velocities[0] = 0.0
+    if not end_speed:
+        velocities[-1] = 0.0
     limits = kin.limits
     _check_positions(name, kin.spec.arm_joints, positions.min(axis=0), positions.max(axis=0), limits)
-    peak = np.abs(velocities).max(axis=0)
-    over = peak - limits.velocity
-    if (over > 0).any() and end_speed == 0.0 and retime:
+    secants, accelerations = secant_rates(positions, dt, velocities[0], velocities[-1])
+    velocity_ratio = float((np.abs(secants).max(axis=0) / limits.velocity).max())
+    accel_ratio = float((np.abs(accelerations).max(axis=0) / limits.acceleration).max())
+    if max(velocity_ratio, accel_ratio) > 1.0 and retimes > 0:
         # Near a singularity the joints outrun the TCP: the same path, slower, within the limits.
-        k = RETIME_SLACK * float((peak / limits.velocity).max())
+        k = RETIME_SLACK * max(velocity_ratio, float(np.sqrt(accel_ratio)))
         return cartesian_line(
-            kin, q_start, T_start, T_end, dt, speed / k, accel / k**2, name, 0.0, retime=False
-        )
-    if (over > 0).any():
-        j = int(np.argmax(over))
-        raise LimitViolation(
+            kin,
+            q_start,
+            T_start,
+            T_end,
+            dt,
+            speed / k,
+            accel / k**2,
             name,
-            kin.spec.arm_joints[j],
-            "velocity",
-            float(np.abs(velocities[:, j]).max()),
-            float(limits.velocity[j]),
+            end_speed / k,
+            False,
+            start_speed / k,
         )
-    velocities[0] = 0.0
-    if end_speed == 0.0:
-        velocities[-1] = 0.0
+    for kind, values, limit in (
+        ("velocity", secants, limits.velocity),
+        ("acceleration", accelerations, limits.acceleration),
+    ):
+        over = np.abs(values).max(axis=0) - limit
+        if (over > 0).any():
+            j = int(np.argmax(over))
+            raise LimitViolation(
+                name, kin.spec.arm_joints[j], kind, float(np.abs(values[:, j]).max()), float(limit[j])
+            )
     return JointTrajectory(kin.spec.arm_joints, times, positions, velocities)
+
+
+def secant_rates(
+    positions: FloatArray, dt: float, v_start: FloatArray, v_end: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Speeds and accelerations of evenly sampled ``positions`` (n, joints) as a controller sees
+    them: the secants between samples (with the end velocities ``v_start``, ``v_end`` [rad/s]), and
+    how fast those change (half a period from each end to its first secant)."""
+    secants = np.vstack([v_start, np.diff(positions, axis=0) / dt, v_end])
+    spacing = np.full(len(secants) - 1, dt)
+    spacing[[0, -1]] = dt / 2
+    return secants, np.diff(secants, axis=0) / spacing[:, None]
 
 
 def concatenate(parts: list[JointTrajectory]) -> JointTrajectory:

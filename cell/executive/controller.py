@@ -173,9 +173,20 @@ class Controller:
             self.events.emit(
                 SceneEnded(scene, context.cleared, context.attempts, duration, wall, ending, self.rig.now())
             )
+        if self._halt is None and self.state in (State.DONE, State.FAILED):
+            await self._guarded(self._park())  # after the scene's time: it is not part of the job
         if self.inbox.take(Command.STOP) and self.state in RESTING:
             await self._fire(Command.STOP)  # the stop asked for during the scene ends the session
         return ending
+
+    async def _park(self) -> None:
+        """Back to observe at the end of a scene: its last pick may have skipped the retreat (the
+        next frame was already perceived). A stop that cuts the move short is how it ends."""
+        try:
+            await self.rig.move_to_observe()
+        except DriverError:
+            if self._halt is None:
+                raise
 
     async def _settled(self) -> None:
         if self._halt is not None:

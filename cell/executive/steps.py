@@ -6,6 +6,8 @@ arm on its way out, so a cancelled coroutine never leaves a robot moving.
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import logging
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
@@ -60,6 +62,30 @@ async def run_step(
     return StepRun(step.name, clock() - t0, grip, outcome)
 
 
+class Beside:
+    """A gripper step running beside the arm's next motion (a step planned with ``overlap``):
+    started, then joined once that motion has ended; cancelled if the run ends before."""
+
+    def __init__(self) -> None:
+        self.task: asyncio.Task[StepRun] | None = None
+
+    async def start(self, work: Awaitable[StepRun]) -> None:
+        self.task = asyncio.ensure_future(work)
+        await asyncio.sleep(0)  # the command reaches the gripper before the arm starts moving
+
+    async def join(self) -> StepRun | None:
+        """The step's run, once done (None when nothing runs beside)."""
+        task, self.task = self.task, None
+        return None if task is None else await task
+
+    async def cancel(self) -> None:
+        task, self.task = self.task, None
+        if task is not None and not task.done():
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError, Exception):
+                await task
+
+
 async def run_plan(
     plan: PickPlan,
     arm: Arm,
@@ -74,14 +100,22 @@ async def run_plan(
     the run early (the arm then stays where it is, stopped).
     """
     runs: list[StepRun] = []
-    for step in plan.steps:
-        run = await run_step(step, arm, gripper, force_n, clock)
-        runs.append(run)
-        if run.outcome is not ExecutionOutcome.COMPLETED:
-            log.warning("%s: step %s ended %s", arm.name, step.name, run.outcome.value)
-            return runs
-        if after_step is not None and not await after_step(step, run.grip):
-            return runs
+    beside = Beside()
+    try:
+        for step in plan.steps:
+            if step.overlap:
+                await beside.start(run_step(step, arm, gripper, force_n, clock))
+                continue
+            run = await run_step(step, arm, gripper, force_n, clock)
+            joined = await beside.join()
+            runs += [joined, run] if joined is not None else [run]
+            if run.outcome is not ExecutionOutcome.COMPLETED:
+                log.warning("%s: step %s ended %s", arm.name, step.name, run.outcome.value)
+                return runs
+            if after_step is not None and not await after_step(step, run.grip):
+                return runs
+    finally:
+        await beside.cancel()
     return runs
 
 

@@ -241,7 +241,9 @@ class FaultInjector:
     def _fire_due(self, state: str | None, attempt: int | None = None) -> None:
         attempt = self.begun if attempt is None else attempt
         for fault in list(self.pending):
-            if fault.at_attempt == attempt and fault.state == state:
+            if (
+                attempt >= fault.at_attempt and fault.state == state
+            ):  # a later attempt if that one ended sooner
                 self.pending.remove(fault)
                 self._fire(fault, attempt, state)
 

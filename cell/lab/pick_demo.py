@@ -7,12 +7,12 @@ is ground truth given to the planner on purpose: this exercises motion alone.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from cell.executive.steps import run_plan
-from cell.lab.scenario import object_locations
+from core import StepName
 from core.gripper import HandModel, grasp_frame
 from core.layout import CellLayout
 from core.transforms import R_from_rpy, quat_xyzw_from_R
@@ -22,7 +22,7 @@ from drivers.sim.objects import ObjectSpec
 from drivers.sim.world import SimWorld
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
-from motion.plan import PickPlan, PlanParams, plan_pick
+from motion.plan import Carry, PickPlan, PlanParams, plan_pick
 
 BOX_SIZE_M = 0.05
 GRID_MARGIN_M = 0.07  # keep grid boxes this far from the bin walls [m]
@@ -39,6 +39,8 @@ class DemoPick:
     plan_wall_s: float
     motion_sim_s: float
     holding: bool
+    cycle_sim_s: float = 0.0  # from the first step's start to the last step's end, sim [s]
+    plan: PickPlan | None = None
 
 
 def grid_poses(layout: CellLayout, yaws: tuple[float, ...] = (0.0, 0.8)) -> list[tuple[float, float, float]]:
@@ -71,9 +73,11 @@ class PickDemo:
         self.hand = HandModel(arm.spec.gripper, approach_m=plan_params.pregrasp_height_m)
         self.collision = CellCollisionModel(self.kin, layout_boxes(layout), self.hand)
 
-    def place_box(self, x: float, y: float, yaw: float) -> None:
-        """Rebuild the world and set a 5 cm box on the pick bin's floor."""
-        self.world.rebuild()
+    def place_box(self, x: float, y: float, yaw: float, rebuild: bool = True) -> None:
+        """Rebuild the world (unless not ``rebuild``: the arm stays where it is) and set a 5 cm
+        box on the pick bin's floor."""
+        if rebuild:
+            self.world.rebuild()
         floor = self.layout.pick_bin.floor_thickness
         spec = ObjectSpec("box_5cm", "box", "box", (BOX_SIZE_M,) * 3, "", (0.9, 0.35, 0.2, 1.0))
         self.world.spawn(
@@ -85,30 +89,47 @@ class PickDemo:
         q = (await self.arm.joint_state()).position
         top = self.layout.pick_bin.floor_thickness + BOX_SIZE_M
         place = self.layout.place_bin
+        depth = 0.02
+        carry = Carry.of(self.layout, (BOX_SIZE_M * np.sqrt(2),) * 2, BOX_SIZE_M - depth, 0.0)
         return plan_pick(
             self.kin,
             self.collision,
             q,
-            grasp_frame(np.array([x, y, top - 0.02]), yaw),
+            grasp_frame(np.array([x, y, top - depth]), yaw),
             BOX_SIZE_M + 0.02,
             np.array([place.center[0], place.center[1], 0.05]),
             self.plan_params,
+            carry,
+            await self.gripper.width(),
         )
 
-    async def pick(self, x: float, y: float, yaw: float) -> DemoPick:
-        """Place the box, plan from its true pose, execute, and report where it ended."""
-        self.place_box(x, y, yaw)
+    async def pick(
+        self, x: float, y: float, yaw: float, rebuild: bool = True, retreat: bool = True
+    ) -> DemoPick:
+        """Place the box, plan from its true pose, execute, and report where it ended.
+
+        ``rebuild``: a fresh world with the arm at observe (else the arm starts where it is and
+        earlier boxes stay where they are); ``retreat``: end back at observe (else at the release,
+        as the cell does when it knows its next grasp).
+        """
+        self.place_box(x, y, yaw, rebuild)
         t0 = time.perf_counter()
         plan = await self.plan(x, y, yaw)
         plan_wall = time.perf_counter() - t0
-        run = await run_plan(plan, self.arm, self.gripper, self.force_n, lambda: self.world.now)
-        (location,) = object_locations(self.world).values()  # the demo's one box, scored
+        steps = plan.steps if retreat else [s for s in plan.steps if s.name != StepName.RETREAT]
+        start = self.world.now
+        run = await run_plan(
+            replace(plan, steps=steps), self.arm, self.gripper, self.force_n, lambda: self.world.now
+        )
+        box = self.world.ground_truth().objects()[-1].location  # the box just placed, scored
         return DemoPick(
             (x, y),
             yaw,
-            location,
+            box,
             [(p.name, p.duration_s) for p in run],
             plan_wall,
             plan.motion_time_s,
             any(p.grip is not None and p.grip.holding for p in run),
+            self.world.now - start,
+            plan,
         )

@@ -305,6 +305,65 @@ def cmd_motion_demo(args: argparse.Namespace) -> int:
     return 0 if result.location == "place_bin" else 1
 
 
+# Box poses for the cycle benchmark: offsets from the pick bin's centre [m] and yaw [rad]; the
+# first is picked from observe, the others each from the release before it.
+CYCLE_POSES = (
+    (0.04, -0.03, 0.3),
+    (-0.05, 0.04, -0.6),
+    (0.0, 0.0, 1.2),
+    (0.08, 0.05, -1.3),
+    (-0.08, -0.05, 0.7),
+    (0.02, 0.06, -0.2),
+    (-0.03, -0.06, 1.5),
+)
+
+
+async def steady_cycles(demo: Any, centre: tuple[float, float], speed_scale: float) -> dict[str, Any]:
+    """Picks of a box one after the other, the arm going from each release straight to the next
+    pre-grasp (as the cell does when it knows its next grasp): the median cycle (release to
+    release) beside its lower bound, and the first pick from observe with its retreat."""
+    import statistics
+
+    from core import StepName
+    from motion.bound import path_of, time_optimal_s
+
+    kin = demo.kin
+    dx, dy, yaw = CYCLE_POSES[0]
+    first = await demo.pick(centre[0] + dx, centre[1] + dy, yaw, rebuild=True, retreat=False)
+    rows = []
+    for dx, dy, yaw in CYCLE_POSES[1:]:
+        pick = await demo.pick(centre[0] + dx, centre[1] + dy, yaw, rebuild=False, retreat=False)
+        phases = dict(pick.phases)
+        trajectories = {s.name: s.trajectory for s in pick.plan.steps if s.trajectory is not None}
+        to_grasp = path_of([trajectories[StepName.PREGRASP], trajectories[StepName.APPROACH]])
+        to_place = path_of([trajectories[StepName.LIFT], trajectories[StepName.TRANSFER]])
+        bound = (
+            time_optimal_s(to_grasp, kin.limits, speed_scale)
+            + phases[StepName.CLOSE]
+            + time_optimal_s(to_place, kin.limits, speed_scale)
+            + phases[StepName.RELEASE]
+        )
+        rows.append((pick, bound))
+    cycle = statistics.median(p.cycle_sim_s for p, _ in rows)
+    bound = statistics.median(b for _, b in rows)
+    retreat = first.plan.step(StepName.RETREAT).trajectory if first.plan is not None else None
+    return {
+        "plan_ms": round(1000 * statistics.median(p.plan_wall_s for p, _ in rows), 1),
+        "pick_cycle_sim_s": round(cycle, 2),
+        "lower_bound_sim_s": round(bound, 2),
+        "cycle_over_bound": round(cycle / bound, 3),
+        "picks_per_hour_motion_only": round(3600 / cycle),
+        "phases_sim_s": {
+            name: round(statistics.median(dict(p.phases)[name] for p, _ in rows), 2)
+            for name, _ in rows[0][0].phases
+        },
+        "cycles_sim_s": [round(p.cycle_sim_s, 2) for p, _ in rows],
+        "first_pick_from_observe_sim_s": round(first.cycle_sim_s, 2),
+        "retreat_to_observe_sim_s": round(retreat.duration, 2) if retreat is not None else None,
+        "placed": [p.location == "place_bin" for p in [first, *(p for p, _ in rows)]],
+    }
+
+
 def cmd_bench_motion(args: argparse.Namespace) -> int:
     import statistics
     import time
@@ -368,7 +427,7 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
                         plan_ms.append(1000 * (time.perf_counter() - t0))
                     except MotionError:
                         refused += 1
-                cycle = await demo.pick(b.center[0], b.center[1], 0.3)
+                cycles = await steady_cycles(demo, b.center, config.motion.speed_scale)
                 return {
                     "ik_ms_p50": round(statistics.median(ik_ms), 2),
                     "trajectory_ms_p50": round(statistics.median(traj_ms), 3),
@@ -380,14 +439,17 @@ def cmd_bench_motion(args: argparse.Namespace) -> int:
                         else None,
                         "plan_pick_ms_p50": round(statistics.median(plan_ms), 1) if plan_ms else None,
                     },
-                    "plan_ms": round(1000 * cycle.plan_wall_s, 1),
-                    "pick_cycle_sim_s": round(sum(s for _, s in cycle.phases), 2),
-                    "picks_per_hour_motion_only": round(3600 / sum(s for _, s in cycle.phases)),
-                    "phases_sim_s": {n: round(s, 2) for n, s in cycle.phases},
-                    "placed": cycle.location == "place_bin",
+                    **cycles,
                 }
 
         rows[config.cell_id] = asyncio.run(run())
-    result = {"benchmark": "motion", "speed_scale": "from each config's motion section", "cells": rows}
+    result = {
+        "benchmark": "motion",
+        "speed_scale": "from each config's motion section",
+        "cycle": "steady state: release to release, the next grasp known at the release (sim s)",
+        "lower_bound": "TOPP-RA along the same joint paths at the same velocity and acceleration "
+        "limits, no jerk limit, at rest at the grasp and the release, plus the gripper's close and release",
+        "cells": rows,
+    }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0

@@ -1,8 +1,9 @@
 # Every fault the sim drivers can inject, each in its own UR5 scene: the report says per fault the
 # state the cell ends in, the time from the fault to the controller's stop of the arm, whether
 # the journal is complete and whether the report recomputes from it (docs/reliability.md).
-# A fault fires when the cell enters `phase` during attempt `at_attempt` (no phase: as that
-# attempt begins).
+# A fault fires when the cell enters `phase` during attempt `at_attempt`, or during the first
+# later attempt that gets there when that one ended before it (a slip before the transfer); no
+# phase: as that attempt begins.
 name: faults
 description: injected device faults, one per UR5 scene; every one must end safe
 scene:

@@ -64,6 +64,7 @@ class SimArm(Arm):
         self._stop_requested = False
         self._model: ArmModel | None = None
         self.last_moving_command_t: float | None = None  # sim time [s] of the last non-zero velocity target
+        self._last_target: np.ndarray | None = None  # the joints last commanded [rad]
         self.stop_command_t: float | None = None  # sim time [s] of the last stop()
 
     @classmethod
@@ -86,7 +87,13 @@ class SimArm(Arm):
         self.body = -1
 
     def _load(self) -> None:
-        """(Re)create the robot body at the observe pose; the world calls this after a rebuild."""
+        """(Re)create the robot body at the observe pose; the world calls this after a rebuild.
+
+        The rebuilt world's clock starts at zero again: the last moving command belongs to the old
+        one (a stop in the new world is judged against commands in it).
+        """
+        self.last_moving_command_t = None
+        self._last_target = None
         c = self.world.client
         quat = quat_xyzw_from_R(self.T_world_base[:3, :3])
         self.body = int(
@@ -118,6 +125,7 @@ class SimArm(Arm):
         self._protective = False
 
     def _hold(self, q: np.ndarray, v: np.ndarray | None = None) -> None:
+        self._last_target = np.array(q, dtype=float)
         if v is not None and np.any(v):
             self.last_moving_command_t = self.world.now
         p.setJointMotorControlArray(
@@ -166,8 +174,15 @@ class SimArm(Arm):
         q_now, _ = self._read()
         start_error = float(np.abs(q_now - trajectory.positions[0]).max())
         # A trajectory that continues a motion starts where the previous one's target was; the
-        # arm trails a moving target by its tracking lag (~0.1 s of motion here), so allow that.
+        # arm trails a moving target by its tracking lag (~0.1 s of motion here), so allow that,
+        # and up to the tracking limit where it starts exactly at the last target (a hand-over).
         tolerance = START_TOLERANCE_RAD + LAG_S * float(np.abs(trajectory.velocities[0]).max())
+        if (
+            np.any(trajectory.velocities[0])
+            and self._last_target is not None
+            and float(np.abs(self._last_target - trajectory.positions[0]).max()) <= START_TOLERANCE_RAD
+        ):
+            tolerance = max(tolerance, self.params.tracking_error_rad)
         if start_error > tolerance:
             raise DriverError(
                 self.name,
@@ -177,6 +192,7 @@ class SimArm(Arm):
         t0 = self.world.now
         dt = self.world.params.time_step
         steps = 0
+        self.world.stepping += 1  # a gripper action beside this motion waits on its steps
         try:
             for i in range(1, len(trajectory.times)):
                 self._hold(trajectory.positions[i], trajectory.velocities[i])
@@ -206,6 +222,8 @@ class SimArm(Arm):
             if not self._stop_requested:  # a cancel alone is a controlled stop
                 await self._brake()
             raise
+        finally:
+            self.world.stepping -= 1
         return await self._result(ExecutionOutcome.COMPLETED, t0)
 
     async def _result(self, outcome: ExecutionOutcome, t0: float) -> ExecutionResult:

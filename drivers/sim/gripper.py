@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Any, ClassVar
 
 import numpy as np
@@ -106,22 +107,35 @@ class SimGripper(Gripper):
 
     def _state(self) -> tuple[float, float]:
         states = p.getJointStates(self.world.robot_body, self._fingers, physicsClientId=self.world.client)
-        return self.closed_width + float(sum(s[0] for s in states)), float(max(abs(s[1]) for s in states))
+        width = self.closed_width + float(sum(s[0] for s in states))
+        if width > self.closed_width + MIN_HOLD_WIDTH:
+            # On an object: how fast the width changes (both fingers drifting one way, sliding
+            # with the object, change no width: a real gripper's jaws read still).
+            return width, abs(float(sum(s[1] for s in states)))
+        return width, float(max(abs(s[1]) for s in states))
 
     async def width(self) -> float:
         self._require_ready("width")
         return self._state()[0]
 
     async def _move(self, per_finger: float, force: float) -> float:
-        dt = self.world.params.time_step
+        """Drive the fingers and wait until they stall (reached, or stopped on something).
+
+        Physics is stepped here unless an arm motion is stepping it already (the gripper acting
+        beside the arm's move): then the fingers move with the arm's steps and this only watches.
+        """
         self._drive(per_finger, force)
-        waited = 0.0
-        self.world.step(4)
-        while waited < self.params.timeout_s:
+        await asyncio.sleep(0)  # an arm motion started beside this one begins stepping now
+        if not self.world.stepping:
             self.world.step(4)
-            waited += 4 * dt
+        t0 = self.world.now
+        while self.world.now - t0 < self.params.timeout_s:
+            if self.world.stepping:
+                await asyncio.sleep(0)
+            else:
+                self.world.step(4)
             _, speed = self._state()
-            if speed < STALL_SPEED and waited > 0.1:
+            if speed < STALL_SPEED and self.world.now - t0 > 0.1:
                 break
         return self._state()[0]
 

@@ -148,6 +148,7 @@ class SimWorld(World):
         self.layout = layout or CellLayout()
         self.client = -1
         self.steps = 0
+        self.stepping = 0  # device motions stepping physics now (an arm's execute): others wait on them
         self.scene_objects: list[SpawnedObject] = []
         self.table_id = -1
         self.robot_body = -1  # set by the sim arm; the sim gripper drives its fingers

@@ -40,6 +40,10 @@ def test_a_short_session_clears_its_bin(tmp_path: Path, robot: str) -> None:
     (truth,) = [r for r in records if r["kind"] == "scene_truth"]
     assert end["cleared"]
     assert truth["objects_removed"] == truth["objects_present"] == 3
+    # The arm never goes all the way back to observe for the next frame: the retreat is skipped
+    # (the frame was taken during the transfer) or ends where the arm leaves the camera's view.
+    attempts = [r for r in records if r["kind"] == "attempt"]
+    assert not any("retreat_out" in a["phases"] for a in attempts)
 
 
 def test_perception_overlaps_the_transfer_and_the_arm_stops_waiting(tmp_path: Path) -> None:
@@ -62,6 +66,10 @@ def test_perception_overlaps_the_transfer_and_the_arm_stops_waiting(tmp_path: Pa
         return [r for r in read_journal(folder / "journal.jsonl") if r["kind"] == "attempt"]
 
     seq, con = attempts(seq_dir), attempts(con_dir)
+    # With the next frame perceived during the transfer the arm goes from the release straight to
+    # the next pre-grasp (no retreat to observe); perceiving at observe, it always retreats.
+    assert any(a["phases"].get("retreat") == 0.0 for a in con[:-1])
+    assert all(a["phases"].get("retreat", 1.0) > 0.0 for a in seq if a["success"])
     for a in con:
         if a["success"]:
             w = a["windows"]

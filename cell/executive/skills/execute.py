@@ -7,12 +7,14 @@ left the camera's view, the next frame is captured and perceived while the arm m
 
 from __future__ import annotations
 
+import asyncio
 import time
 
+from cell.camera_view import arm_in_view
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.perceive import start_job
-from cell.executive.steps import StepRun, run_step
+from cell.executive.steps import Beside, StepRun, run_step
 from cell.executive.table import Outcome
 from core import PHASE_OF_STEP, DriverError, ExecutionOutcome, FailureKind, Phase, StepName
 from motion.plan import Step
@@ -53,12 +55,27 @@ class ExecutePhase(Skill):
         self.name = f"execute_{phase.value}"
 
     async def run(self, ctx: SkillContext) -> Outcome:
+        if self.phase is Phase.RETREAT and await next_known(ctx):
+            # The next frame is perceived already and the arm is out of the camera's view: the
+            # next action is planned from here (straight to its pre-grasp), not from observe.
+            ctx.scene.current_attempt().record.phases[StepName.RETREAT] = 0.0
+            return DONE[self.phase]
+        beside = Beside()
+        try:
+            return await self._steps(ctx, beside)
+        finally:
+            await beside.cancel()
+
+    async def _steps(self, ctx: SkillContext, beside: Beside) -> Outcome:
         scene, rig = ctx.scene, ctx.rig
         attempt = scene.current_attempt()
         record = attempt.record
         for step in attempt.steps:
             name = StepName(step.name)
             if PHASE_OF_STEP[name] is not self.phase:
+                continue
+            if step.overlap:  # a gripper action beside the next motion
+                await beside.start(run_recorded(ctx, step))
                 continue
             if name is StepName.RELEASE:
                 attempt.held_before_release = await rig.holding()
@@ -73,6 +90,7 @@ class ExecutePhase(Skill):
             if name in TRANSFER_STEPS:
                 record.windows.setdefault("transfer_wall", [time.time(), 0.0])
             run = await run_recorded(ctx, step)
+            await beside.join()
             if name in TRANSFER_STEPS:
                 record.windows["transfer_wall"][1] = time.time()
             if run.grip is not None:
@@ -89,3 +107,28 @@ class ExecutePhase(Skill):
         attempt.record.failure, attempt.record.detail = kind, detail
         ctx.scene.remember_failure(attempt)
         return Outcome.FAILED
+
+
+NEXT_FRAME_WAIT_S = 1.0  # longest wall wait [s] for the perception running since the transfer
+
+
+async def next_known(ctx: SkillContext) -> bool:
+    """Is the next frame perceived by now on the drivers' clock, with the arm out of the camera's
+    view where it stands? (Then the retreat to observe is not needed.)
+
+    The perception job's result is awaited (at most ``NEXT_FRAME_WAIT_S`` of wall time) because in
+    fast simulation the drivers' clock runs ahead of the wall: what counts is whether its compute
+    time has passed on that clock since the capture.
+    """
+    scene, rig = ctx.scene, ctx.rig
+    job = scene.job
+    if job is None or not rig.params.concurrency:
+        return False
+    try:
+        _, seconds = await asyncio.wait_for(asyncio.shield(job.future), NEXT_FRAME_WAIT_S)
+    except Exception:  # late (TimeoutError) or failed: detecting will say what it is
+        return False
+    if job.t_capture + seconds > rig.now():
+        return False
+    q = (await rig.arm.joint_state()).position
+    return not arm_in_view(rig.kin, q, rig.calibrated.view, rig.params.arm_radius_m)

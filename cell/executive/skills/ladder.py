@@ -20,14 +20,15 @@ import time
 import numpy as np
 import numpy.typing as npt
 
-from cell.executive.context import SkillContext, Target
+from cell.camera_view import arm_in_view
+from cell.executive.context import Perceived, SkillContext, Target
 from cell.executive.memory import source_of
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
 from core import CellError, FailureKind
 from motion.errors import MotionError
-from motion.plan import PickPlan, plan_pick, plan_push
+from motion.plan import Carry, PickPlan, plan_pick, plan_push
 from perception.push import Push, PushPlanner
 from perception.types import GraspPose
 
@@ -65,7 +66,7 @@ class GraspRung(Rung):
         tries = self.choices(target)[: max(budget, 0)]
         if not tries:
             return Outcome.FAILED
-        plan, grasp, refusals = await plan_first(rig, tries)
+        plan, grasp, refusals = await plan_first(rig, tries, attempt.perceived)
         attempt.grasps_tried += len(refusals) + (plan is not None)
         attempt.refusals += refusals
         if plan is None or grasp is None:
@@ -144,17 +145,33 @@ def plan_one_push(
 
 
 async def plan_first(
-    rig: Rig, grasps: list[GraspPose]
+    rig: Rig, grasps: list[GraspPose], perceived: Perceived | None = None
 ) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
     """The first of ``grasps`` that can be planned, with its plan, and the refusals before it
-    (failure kind and the planner's reason, in the order tried)."""
+    (failure kind and the planner's reason, in the order tried). With ``perceived`` (the frame
+    the grasps came from) each plan carries its object out at the height the frame allows."""
     q = (await rig.arm.joint_state()).position
+    width_now = await rig.gripper.width()
+    release_clear = None
+    if rig.params.concurrency and rig.calibration is not None:
+        view, radius = rig.calibration.view, rig.params.arm_radius_m
+        release_clear = lambda q: not arm_in_view(rig.kin, q, view, radius)  # noqa: E731
     refusals: list[tuple[FailureKind, str]] = []
     for grasp in grasps:
         t0 = time.perf_counter()
         try:
+            carry = carry_of(rig, perceived, grasp) if perceived is not None else None
             plan = plan_pick(
-                rig.kin, rig.collision, q, grasp.tcp_pose(), grasp.opening, rig.place_position, rig.motion
+                rig.kin,
+                rig.collision,
+                q,
+                grasp.tcp_pose(),
+                grasp.opening,
+                rig.place_position,
+                rig.motion,
+                carry,
+                width_now,
+                release_clear,
             )
             return plan, grasp, refusals
         except MotionError as exc:
@@ -163,3 +180,19 @@ async def plan_first(
             rig.charge(time.perf_counter() - t0)
         await asyncio.sleep(0)  # commands (an e-stop) are served between plans
     return None, None, refusals
+
+
+def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose) -> Carry:
+    """What ``grasp`` carries out of the bin, from the frame alone: its object hangs to the floor
+    below the TCP and is as wide as its blob's box (diagonal, at its top's depth); what stays is as
+    tall as the tallest other blob."""
+    regions = perceived.detection.regions
+    fx = perceived.frame.intrinsics.fx
+    own = next((r for r in regions if r.label == grasp.rect.region), None)
+    side = grasp.opening
+    if own is not None:
+        side = max(side, float(np.hypot(own.bbox[2], own.bbox[3])) * own.top_depth / fx)
+    others = [r.height for r in regions if r.label != grasp.rect.region]
+    return Carry.of(
+        rig.layout, (side, side), grasp.object_height - grasp.approach_depth, max(others, default=0.0)
+    )

@@ -19,10 +19,14 @@ from collections.abc import Sequence
 
 from cell.camera_view import split_for_capture
 from cell.executive.context import Attempt, SkillContext, Target
+from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.skills.ladder import Rung
+from cell.executive.steps import joint_move_to
 from cell.executive.table import Outcome
-from core import CellError, FailureKind
+from core import CellError, FailureKind, StepName
+from motion.errors import PlanCollision
+from motion.plan import Step, check_collisions
 from perception.geometry import region_place
 from perception.report import grasp_json
 from perception.types import GraspPose
@@ -93,6 +97,10 @@ class PlanPick(Skill):
             attempt.steps, attempt.capture_at = split_for_capture(
                 plan.steps, rig.kin, rig.calibrated.view, rig.params.arm_radius_m
             )
+            if attempt.capture_at is StepName.RETREAT_OUT:
+                short = retreat_to_view_edge(rig, attempt.steps)
+                if short is not None:
+                    attempt.steps, attempt.capture_at = short, None
         else:
             attempt.steps = list(plan.steps)
         return Outcome.PLANNED
@@ -122,3 +130,27 @@ def targets_of(ctx: SkillContext, attempt: Attempt) -> list[Target]:
     # Objects with fewer remembered failures first (stable: the ranking's order within a count):
     # a failed object waits while others can be picked, and the scene may free it meanwhile.
     return sorted(targets, key=lambda t: len(t.failures))
+
+
+def retreat_to_view_edge(rig: Rig, steps: list[Step]) -> list[Step] | None:
+    """The steps with the retreat ending, at rest, where the arm first leaves the camera's view
+    (None where that move is not clear of the cell).
+
+    Where the arm still covers the pick bin at the release, the next frame can only be taken on
+    the way back to observe; the rest of that way is not needed: the frame is taken there, at
+    rest, and the next action starts from there.
+    """
+    names = [s.name for s in steps]
+    first = steps[names.index(StepName.RETREAT)].trajectory
+    if first is None:
+        return None
+    move = joint_move_to(rig.kin, rig.motion, first.positions[0], first.positions[-1], StepName.RETREAT)
+    release = next(s for s in steps if s.name == StepName.RELEASE)
+    rig.collision.set_opening(release.width_m, margin=False)
+    try:
+        check_collisions(rig.collision, Step(StepName.RETREAT, move), rig.motion.collision_step_s)
+    except PlanCollision:
+        return None
+    return [s for s in steps if s.name not in (StepName.RETREAT, StepName.RETREAT_OUT)] + [
+        Step(StepName.RETREAT, move)
+    ]

@@ -37,6 +37,7 @@ class ExecutePush(Skill):
         pushed = steps[-1].trajectory
         if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]
             record.push["end_error_rad"] = round(float(np.abs(q - pushed.positions[-1]).max()), 4)
+        q = rig.kin.clip(q)  # the arm may stand a hair past a limit it was pushed against
         T = rig.kin.fk(q)
         T_up = T.copy()
         T_up[:3, 3] -= motion.pregrasp_height_m * T[:3, 2]

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import asyncio
+import itertools
 from collections.abc import Iterator
 
 import numpy as np
@@ -12,14 +13,15 @@ import pytest
 
 from cell.config import load_config
 from cell.hardware import CellDrivers, build_drivers
-from cell.lab.pick_demo import PickDemo, grid_poses
-from core import ExecutionOutcome, ExecutionResult, JointTrajectory
+from cell.lab.pick_demo import DemoPick, PickDemo, grid_poses
+from core import ExecutionOutcome, ExecutionResult, JointTrajectory, StepName
 from core.gripper import grasp_frame
 from drivers.sim.arm import SimArm
 from motion.errors import PlanCollision, Unreachable
 from motion.plan import plan_pick
 from motion.trajectory import joint_move
 from tests.conftest import REPO
+from tests.motion.sampled import assert_within
 
 
 def connected_cell(robot: str) -> tuple[CellDrivers, PickDemo]:
@@ -144,3 +146,46 @@ def test_cancelling_execute_stops_the_arm() -> None:
         assert np.abs((await arm.joint_state()).velocity).max() < 0.05
 
     asyncio.run(run())
+
+
+@pytest.mark.parametrize("robot", ["ur5", "yumi"])
+def test_picks_one_after_another_blend_open_beside_the_move_and_hold_the_limits(robot: str) -> None:
+    """Two picks, the second from the first's release (as the cell does when it knows its next
+    grasp): every trajectory the sim arm was given holds the joint limits read off its samples
+    (across hand-overs too), the gripper opened while the arm moved, and both boxes land."""
+    drivers, demo = connected_cell(robot)
+    executed: list[JointTrajectory] = []
+    execute = demo.arm.execute
+
+    async def recording(trajectory: JointTrajectory) -> ExecutionResult:
+        executed.append(trajectory)
+        return await execute(trajectory)
+
+    demo.arm.execute = recording  # type: ignore[method-assign]
+    b = demo.layout.pick_bin
+
+    async def picks() -> list[DemoPick]:
+        first = await demo.pick(b.center[0] + 0.04, b.center[1] - 0.03, 0.3, retreat=False)
+        second = await demo.pick(b.center[0] - 0.05, b.center[1] + 0.04, -0.6, rebuild=False, retreat=False)
+        return [first, second]
+
+    async def shutdown() -> None:
+        for d in reversed(drivers.all()):
+            await d.shutdown()
+
+    try:
+        first, second = asyncio.run(picks())
+    finally:
+        asyncio.run(shutdown())
+    assert [first.location, second.location] == ["place_bin", "place_bin"]
+    # The second pick set off from where the first released, not from observe.
+    release = first.plan.step(StepName.TRANSFER).trajectory.positions[-1]  # type: ignore[union-attr]
+    np.testing.assert_allclose(executed[len(executed) // 2].positions[0], release, atol=0.02)
+    # The fingers opened during the move to the pre-grasp: the pick took less than its steps in a row.
+    assert second.cycle_sim_s < sum(seconds for _, seconds in second.phases) - 0.05
+    limits = demo.kin.limits
+    for trajectory in executed:
+        assert_within([trajectory], limits)
+    for before, after in itertools.pairwise(executed):
+        if np.any(before.velocities[-1]):  # handed over in motion
+            assert_within([before, after], limits)
