@@ -60,3 +60,8 @@ gripper:
 perception:
   push:
     drag_press_m: 0.0
+
+# The real drivers end every trajectory at rest (ur_rtde's servoStop; the YuMi's EGM waits to
+# settle), so no segment hands over to the next in motion here (docs/motion.md).
+motion:
+  blend_speed_m_s: 0.0

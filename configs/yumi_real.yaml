@@ -49,7 +49,10 @@ gripper:
   task: T_GRIP_R
 
 
+# The real drivers end every trajectory at rest (the YuMi's EGM waits to settle), so no segment
+# hands over to the next in motion here (docs/motion.md).
 motion:
+  blend_speed_m_s: 0.0
   safe_height_m: 0.30               # the highest transfer; YuMi's carried objects clear the rims lower when they can
   place_height_m: 0.12
 

@@ -23,10 +23,11 @@ import numpy.typing as npt
 from pydantic import Field
 
 from core import JointTrajectory, StepName
+from core.gripper import GripperSpec
 from core.layout import CellLayout
 from core.params import StrictParams
 from motion.collision import CellBox, CellCollisionModel
-from motion.errors import LimitViolation, MotionError, PlanCollision
+from motion.errors import MotionError, PlanCollision
 from motion.ik import solve_grasp, top_down
 from motion.kinematics import ArmKinematics
 from motion.trajectory import cartesian_line, joint_move, refine
@@ -164,7 +165,8 @@ class Carry:
 
     @property
     def contents_top_z(self) -> float:
-        """Top of what stays in the pick bin [m], world (its floor when nothing stays)."""
+        """Top of what stays in the pick bin [m], world (0, the table, when nothing stays: the
+        rim is the higher bound then)."""
         if self.contents is None:
             return 0.0
         return float(self.contents.T_world_box[2, 3] + self.contents.size[2] / 2)
@@ -319,10 +321,19 @@ def _lift_and_transfer(
                         collision, Step(StepName.TRANSFER, transfer), params.collision_step_s, carry
                     )
                 return lift, transfer
-            except (LimitViolation, PlanCollision) as exc:
+            except MotionError as exc:  # a limit, Ruckig, IK or a collision: the next option
                 first = first or exc
     assert first is not None, "no lift height to try"
     raise first
+
+
+GRIPPER_REPORT_S = 0.15  # a gripper reports a move done this long after its fingers stop [s]
+
+
+def gripper_move_s(gripper: GripperSpec, from_m: float, to_m: float) -> float:
+    """How long the fingers take to go from one opening to another [s] (both fingers moving at
+    the spec's speed, and the gripper's report)."""
+    return abs(to_m - from_m) / (2.0 * gripper.speed_m_s) + GRIPPER_REPORT_S
 
 
 RELEASE_TURN_STEPS = 4  # release yaws tried between the grasp's and the hand's at observe
@@ -364,7 +375,7 @@ def _release_joints(
         options.append((joint_move(q_grasp, q, kin.limits, joints, dt, scale, "transfer").duration, q))
     if not options:  # no yaw reachable: the grasp's own yaw says why
         return solve_grasp(kin, top_down(above_place, grasp_yaw), q_grasp, seeds)[0]
-    base = options[0][0]
+    base = options[0][0]  # the grasp's own yaw (or the least turn that could be solved)
     free = list(itertools.takewhile(lambda o: o[0] <= FREE_TURN_SLACK * base, options)) or options[:1]
     if release_clear is not None:
         clear = [o for o in options if release_clear(o[1])]
@@ -422,8 +433,11 @@ def plan_pick(
     q_place = _release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
     start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
+    # The fingers move to the grasp's opening during the pre-grasp move where they get there
+    # before it ends (else the approach would wait for them, its hand-over lost).
+    overlap = gripper_move_s(spec.gripper, start_width, width) <= pregrasp.duration
     steps = [
-        Step(StepName.OPEN, gripper="open", width_m=width, overlap=True),
+        Step(StepName.OPEN, gripper="open", width_m=width, overlap=overlap),
         Step(StepName.PREGRASP, pregrasp),
         Step(StepName.APPROACH, approach),
         Step(StepName.CLOSE, gripper="close"),
@@ -433,15 +447,16 @@ def plan_pick(
         Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
     ]
     if collision is not None:
-        # The fingers sweep from where they are to the grasp's opening during the pre-grasp move:
-        # checked at the wider of the two; where that sweep is not clear they open first.
         checked = [StepName.LIFT, StepName.TRANSFER]
-        collision.set_opening(max(start_width, width))
-        try:
-            check_collisions(collision, steps[1], params.collision_step_s)
-            checked.append(StepName.PREGRASP)
-        except PlanCollision:
-            steps[0] = Step(StepName.OPEN, gripper="open", width_m=width)
+        if overlap:
+            # The sweep from where the fingers are to the grasp's opening: checked at the wider of
+            # the two; where that is not clear they open first.
+            collision.set_opening(max(start_width, width))
+            try:
+                check_collisions(collision, steps[1], params.collision_step_s)
+                checked.append(StepName.PREGRASP)
+            except PlanCollision:
+                steps[0] = Step(StepName.OPEN, gripper="open", width_m=width)
         _check_plan(collision, steps, width, release_width, params, skip=tuple(checked))
     return PickPlan(steps=steps, grasp_yaw=yaw, T_grasp=T_grasp)
 

@@ -122,11 +122,19 @@ def line_duration(
     Entering or leaving in motion lets the line finish sooner than the rest-to-rest profile; the
     shortest duration is found on a grid of candidates (the law's peaks have no simple closed
     form), the time law staying monotonic.
+
+    Raises:
+        MotionError: The line is too short to take that speed at its ends.
     """
     rest = quintic_duration(length, v_max, a_max)
     if (end_speed <= 0.0 and start_speed <= 0.0) or length <= 0.0:
         return rest
     tau = np.linspace(0.0, 1.0, 101)
+    if not _law_within(tau, length, rest, v_max, a_max, end_speed, start_speed):
+        # Too short for that speed at its end: the law would run backwards or overshoot the line.
+        raise MotionError(
+            f"a {length:.3f} m line cannot start at {start_speed:.2f} m/s or end at {end_speed:.2f} m/s"
+        )
     best = rest
     for duration in np.linspace(rest, 0.2 * rest, 41):
         if not _law_within(tau, length, float(duration), v_max, a_max, end_speed, start_speed):
@@ -246,8 +254,8 @@ def cartesian_line(
             accel / k**2,
             name,
             end_speed / k,
-            False,
-            start_speed / k,
+            retimes=retimes - 1,
+            start_speed=start_speed / k,
         )
     for kind, values, limit in (
         ("velocity", secants, limits.velocity),

@@ -183,7 +183,9 @@ class Controller:
         """Back to observe at the end of a scene: its last pick may have skipped the retreat (the
         next frame was already perceived). A stop that cuts the move short is how it ends."""
         try:
-            await self.rig.move_to_observe()
+            # Checked once the joints are read: no await lies between that and the move's start,
+            # so a stop either comes first (no move) or stops the move.
+            await self.rig.move_to_observe(lambda: self._halt is not None)
         except DriverError:
             if self._halt is None:
                 raise

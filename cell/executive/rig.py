@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,15 +180,16 @@ class Rig:
             return exc
         return None
 
-    async def move_to_observe(self) -> None:
-        """Joint move to the observe pose (out of the camera's view); nothing if already there.
+    async def move_to_observe(self, halted: Callable[[], bool] | None = None) -> None:
+        """Joint move to the observe pose (out of the camera's view); nothing if already there,
+        or if ``halted()`` says a stop came while the joints were read.
 
         Raises:
             DriverError: The move did not complete.
         """
         q = (await self.arm.joint_state()).position
         observe = np.array(self.kin.spec.observe)
-        if np.abs(q - observe).max() < 1e-3:
+        if np.abs(q - observe).max() < 1e-3 or (halted is not None and halted()):
             return
         result = await self.arm.execute(joint_move_to(self.kin, self.motion, q, observe, "to_observe"))
         if result.outcome is not ExecutionOutcome.COMPLETED:

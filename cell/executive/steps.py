@@ -7,10 +7,11 @@ arm on its way out, so a cancelled coroutine never leaves a robot moving.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
+
+import numpy as np
 
 from core import DriverError, ExecutionOutcome, FloatArray, GripResult, JointTrajectory
 from drivers.base import Arm, Gripper
@@ -79,11 +80,22 @@ class Beside:
         return None if task is None else await task
 
     async def cancel(self) -> None:
+        """Cancel the step if it still runs and wait for it to end (its own error, if any, was
+        the run's to report: logged here)."""
         task, self.task = self.task, None
-        if task is not None and not task.done():
-            task.cancel()
-            with contextlib.suppress(asyncio.CancelledError, Exception):
-                await task
+        if task is None:
+            return
+        task.cancel()
+        await asyncio.wait({task})  # a cancellation of the caller itself still propagates
+        if not task.cancelled() and task.exception() is not None:
+            log.warning("gripper step beside the arm failed: %s", task.exception())
+
+
+async def come_to_rest(arm: Arm, trajectory: JointTrajectory | None) -> None:
+    """Stop ``arm`` if ``trajectory`` (just run) ended in motion and nothing continues it (the
+    attempt failed after a lift that hands over to the transfer)."""
+    if trajectory is not None and np.any(trajectory.velocities[-1]):
+        await arm.stop()
 
 
 async def run_plan(

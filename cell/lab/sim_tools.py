@@ -301,7 +301,7 @@ def cmd_motion_demo(args: argparse.Namespace) -> int:
     )
     for name, seconds in result.phases:
         print(f"  {name:<9} {seconds:6.2f} s (sim)")
-    print(f"  {'total':<9} {sum(s for _, s in result.phases):6.2f} s (sim)")
+    print(f"  {'total':<9} {result.cycle_sim_s:6.2f} s (sim; the open runs beside the pre-grasp move)")
     return 0 if result.location == "place_bin" else 1
 
 

@@ -130,10 +130,9 @@ class SimGripper(Gripper):
             self.world.step(4)
         t0 = self.world.now
         while self.world.now - t0 < self.params.timeout_s:
-            if self.world.stepping:
-                await asyncio.sleep(0)
-            else:
+            if not self.world.stepping:
                 self.world.step(4)
+            await asyncio.sleep(0)  # the arm's motion beside, or commands (an e-stop), run now
             _, speed = self._state()
             if speed < STALL_SPEED and self.world.now - t0 > 0.1:
                 break

@@ -1,4 +1,4 @@
-"""Pick plans: segments join without jumps, and the lift hands its motion to the transfer."""
+"""Pick plans: segments join without jumps, the lift hands its motion to the transfer, limits hold."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ def rig_place(layout) -> np.ndarray:  # type: ignore[no-untyped-def]
     return np.array([*place.center, place.floor_thickness + 0.04])
 
 
-def test_lift_and_transfer_join_in_motion_where_that_is_faster_and_segments_are_continuous() -> None:
+def test_lift_and_transfer_join_in_motion_and_segments_are_continuous() -> None:
     kin, layout = cell("ur5")
     b, place = layout.pick_bin, layout.place_bin  # type: ignore[attr-defined]
     handed_over = 0
@@ -46,7 +46,7 @@ def test_lift_and_transfer_join_in_motion_where_that_is_faster_and_segments_are_
             np.testing.assert_allclose(c.positions[0], a.positions[-1], atol=1e-6)
         for traj in moves:
             assert np.all(np.abs(traj.velocities) <= kin.limits.velocity + 1e-6)
-    assert handed_over >= 1  # the moving hand-over is the faster choice for some grasps
+    assert handed_over >= 1  # the lift hands its motion over to the transfer
 
 
 @pytest.mark.parametrize("robot", ["ur5", "baxter", "yumi"])

@@ -14,7 +14,7 @@ from cell.camera_view import arm_in_view
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.perceive import start_job
-from cell.executive.steps import Beside, StepRun, run_step
+from cell.executive.steps import Beside, StepRun, come_to_rest, run_step
 from cell.executive.table import Outcome
 from core import PHASE_OF_STEP, DriverError, ExecutionOutcome, FailureKind, Phase, StepName
 from motion.plan import Step
@@ -98,6 +98,7 @@ class ExecutePhase(Skill):
             if name is StepName.CLOSE and not (run.grip is not None and run.grip.holding):
                 return self._failed(ctx, FailureKind.EMPTY_GRASP, "fingers closed on nothing")
             if name is StepName.LIFT and not await rig.holding():
+                await come_to_rest(rig.arm, step.trajectory)
                 return self._failed(ctx, FailureKind.SLIP, "lost the object while lifting")
         return DONE[self.phase]
 
@@ -116,13 +117,16 @@ async def next_known(ctx: SkillContext) -> bool:
     """Is the next frame perceived by now on the drivers' clock, with the arm out of the camera's
     view where it stands? (Then the retreat to observe is not needed.)
 
-    The perception job's result is awaited (at most ``NEXT_FRAME_WAIT_S`` of wall time) because in
-    fast simulation the drivers' clock runs ahead of the wall: what counts is whether its compute
-    time has passed on that clock since the capture.
+    In simulation the perception job's result is awaited (at most ``NEXT_FRAME_WAIT_S`` of wall
+    time) because the drivers' clock runs ahead of the wall there: what counts is whether its
+    compute time has passed on that clock since the capture. On hardware (no sim world) the clock
+    is the wall's: the job is done by now or it is late.
     """
     scene, rig = ctx.scene, ctx.rig
     job = scene.job
     if job is None or not rig.params.concurrency:
+        return False
+    if rig.world is None and not job.future.done():  # the drivers' clock is the wall's: late
         return False
     try:
         _, seconds = await asyncio.wait_for(asyncio.shield(job.future), NEXT_FRAME_WAIT_S)

@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
-from cell.executive.steps import run_step
+from cell.executive.steps import come_to_rest, run_step
 from cell.executive.table import Outcome
 from core import FailureKind, StepName
 
@@ -52,9 +52,9 @@ class Retract(Skill):
     async def run(self, ctx: SkillContext) -> Outcome:
         rig, attempt = ctx.rig, ctx.scene.current_attempt()
         if attempt.plan is not None:
-            await run_step(
-                attempt.plan.step(StepName.LIFT), rig.arm, rig.gripper, rig.params.grip_force_n, rig.now
-            )
+            lift = attempt.plan.step(StepName.LIFT)
+            await run_step(lift, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+            await come_to_rest(rig.arm, lift.trajectory)  # the plan's lift may end rising
         return Outcome.RECOVERED
 
 

@@ -31,10 +31,14 @@ def test_a_real_config_differs_from_its_sim_twin_only_in_driver_sections(
 ) -> None:
     sim = yaml.safe_load((REPO / "configs" / f"{robot}_sim.yaml").read_text())
     real = yaml.safe_load((REPO / "configs" / f"{robot}_real.yaml").read_text())
-    # The one deliberate difference beyond the drivers: no wall drags (fingertips pressed onto
-    # an object's top) on a stiff position-controlled arm (docs/controller.md).
+    # The deliberate differences beyond the drivers: no wall drags (fingertips pressed onto an
+    # object's top) on a stiff position-controlled arm (docs/controller.md), and no hand-overs in
+    # motion, since the real drivers end every trajectory at rest (docs/motion.md).
     assert real.pop("perception") == {"push": {"drag_press_m": 0.0}}
     assert "perception" not in sim
+    assert real["motion"].pop("blend_speed_m_s") == 0.0
+    if not real["motion"]:
+        real.pop("motion")
     strip = ("cell_id", *DRIVER_SECTIONS)
     assert {k: v for k, v in sim.items() if k not in strip} == {
         k: v for k, v in real.items() if k not in strip
