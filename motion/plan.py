@@ -505,11 +505,38 @@ def plan_push(
         Unreachable, LimitViolation, PlanCollision: The first check that fails.
     """
     params = params or PlanParams()
+    seeds = [np.array(kin.spec.home), np.array(kin.spec.observe)]
+    first: MotionError | None = None
+    tried: list[FloatArray] = []
+    # Solved from the start joints, else from home (a redundant arm's IK lands elsewhere; the
+    # branch from home is further from the joint limits), as for a pick.
+    for q_near in (q_start, np.array(kin.spec.home)):
+        try:
+            q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds, q_near)
+            if any(np.allclose(q_above, q) for q in tried):
+                continue
+            tried.append(q_above)
+            return _push_from(kin, collision, q_start, q_above, T_above, T_down, end_position, params)
+        except MotionError as exc:
+            first = first or exc
+    assert first is not None
+    raise first
+
+
+def _push_from(
+    kin: ArmKinematics,
+    collision: CellCollisionModel | None,
+    q_start: FloatArray,
+    q_above: FloatArray,
+    T_above: FloatArray,
+    T_down: FloatArray,
+    end_position: FloatArray,
+    params: PlanParams,
+) -> PickPlan:
+    """:func:`plan_push` from the backed-off pose ``T_above`` (joints ``q_above``), checked."""
     spec, dt, scale = kin.spec, params.control_dt_s, params.speed_scale
     joints = spec.arm_joints
     observe = np.array(spec.observe)
-    seeds = [np.array(spec.home), observe]
-    q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds, q_start)
     T_end = T_down.copy()
     T_end[:3, 3] = end_position
     T_rise = T_end.copy()

@@ -43,6 +43,7 @@ def print_report(report: dict[str, Any], console: Console) -> None:
         "action efficiency",
         "pushes/scene (moved)",
         "picks/h",
+        "slips / drops",
         "perception p50 ms",
     ):
         table.add_column(name, justify="left" if name == "robot" else "right")
@@ -62,6 +63,9 @@ def print_report(report: dict[str, Any], console: Console) -> None:
             *(_rate_cell(row[key]) if key in row else "-" for key, _ in RATES),
             pushes if moved["value"] is None else f"{pushes} ({100 * moved['value']:.0f} %)",
             "-" if pph is None else f"{pph:.0f}",
+            # Beside the speed: objects lost from the grip (slips) and those that fell outside
+            # both bins (drops, ground truth) — what moving faster may cost.
+            f"{row['failure_kinds'].get('slip', 0)} / {row.get('dropped', 0)}",
             _ms(row["perception_ms_p50"]),
             kinds,
             paper_cell,
