@@ -17,14 +17,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from cell.camera_view import split_for_capture
+import numpy as np
+
+from cell.camera_view import arm_in_view, split_for_capture
 from cell.executive.context import Attempt, SkillContext, Target
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.skills.ladder import Rung
 from cell.executive.steps import joint_move_to
 from cell.executive.table import Outcome
-from core import CellError, FailureKind, StepName
+from core import CellError, FailureKind, FloatArray, JointTrajectory, StepName
 from motion.errors import PlanCollision
 from motion.plan import Step, check_collisions
 from perception.geometry import region_place
@@ -144,13 +146,35 @@ def retreat_to_view_edge(rig: Rig, steps: list[Step]) -> list[Step] | None:
     first = steps[names.index(StepName.RETREAT)].trajectory
     if first is None:
         return None
-    move = joint_move_to(rig.kin, rig.motion, first.positions[0], first.positions[-1], StepName.RETREAT)
     release = next(s for s in steps if s.name == StepName.RELEASE)
-    rig.collision.set_opening(release.width_m, margin=False)
-    try:
-        check_collisions(rig.collision, Step(StepName.RETREAT, move), rig.motion.collision_step_s)
-    except PlanCollision:
+    move = checked_rest_move(rig, first.positions[0], first.positions[-1], release.width_m)
+    if move is None:
         return None
     return [s for s in steps if s.name not in (StepName.RETREAT, StepName.RETREAT_OUT)] + [
         Step(StepName.RETREAT, move)
     ]
+
+
+def leave_view(rig: Rig, q: FloatArray, opening_m: float) -> JointTrajectory | None:
+    """From joints ``q`` toward observe, ending at rest where the arm first leaves the camera's
+    view (None: it leaves only at observe, or that move is not clear of the cell)."""
+    way = joint_move_to(rig.kin, rig.motion, q, np.array(rig.kin.spec.observe), StepName.RETREAT)
+    view, radius = rig.calibrated.view, rig.params.arm_radius_m
+    cut = next(
+        (i for i in range(1, len(way.times) - 1) if not arm_in_view(rig.kin, way.positions[i], view, radius)),
+        None,
+    )
+    return None if cut is None else checked_rest_move(rig, q, way.positions[cut], opening_m)
+
+
+def checked_rest_move(
+    rig: Rig, q_from: FloatArray, q_to: FloatArray, opening_m: float
+) -> JointTrajectory | None:
+    """A joint move from rest to rest, the fingers ``opening_m`` [m] apart, if clear of the cell."""
+    move = joint_move_to(rig.kin, rig.motion, q_from, q_to, StepName.RETREAT)
+    rig.collision.set_opening(opening_m, margin=False)
+    try:
+        check_collisions(rig.collision, Step(StepName.RETREAT, move), rig.motion.collision_step_s)
+    except PlanCollision:
+        return None
+    return move

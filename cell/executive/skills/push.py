@@ -15,6 +15,7 @@ import numpy as np
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.execute import run_recorded
+from cell.executive.skills.plan import leave_view
 from cell.executive.table import Outcome
 from core import StepName
 from motion.plan import Step, check_collisions
@@ -58,7 +59,14 @@ class ExecutePush(Skill):
         check_collisions(rig.collision, rise, motion.collision_step_s)  # MotionError: the cell faults
         await run_recorded(ctx, rise)
         t0 = rig.now()
-        await rig.move_to_observe()
+        # Out of the camera's view for the next frame: only as far as that with concurrency on
+        # (the next action starts from there), to observe otherwise.
+        q = (await rig.arm.joint_state()).position
+        out = leave_view(rig, q, rig.kin.spec.gripper.closed_width_m) if rig.params.concurrency else None
+        if out is None:
+            await rig.move_to_observe()
+        else:
+            await run_recorded(ctx, Step(StepName.RETREAT, out))
         record.phases[StepName.RETREAT] = round(rig.now() - t0, 4)
-        record.motion_s += rig.now() - t0
+        record.motion_s += rig.now() - t0 if out is None else 0.0
         return Outcome.PUSHED
