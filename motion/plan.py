@@ -17,6 +17,7 @@ import contextlib
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +34,7 @@ from motion.kinematics import ArmKinematics
 from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
+Built = TypeVar("Built")
 
 
 class PlanParams(StrictParams):
@@ -244,22 +246,30 @@ def _approach(
     return joint_move(q_start, q_pre, kin.limits, joints, dt, scale, "pregrasp"), line
 
 
-def _to_grasp(
-    kin: ArmKinematics, q_start: FloatArray, T_grasp: FloatArray, seeds: list[FloatArray], params: PlanParams
-) -> tuple[JointTrajectory, JointTrajectory, FloatArray]:
-    """The move to the pre-grasp and the approach: solved from the start joints (the grasp's half
-    turn nearer them: the wrist turns least), else from home (the branch further from the joint
-    limits: a redundant arm's IK lands elsewhere); with the TCP pose at closing that was used."""
+def from_start_or_home(
+    kin: ArmKinematics,
+    T_target: FloatArray,
+    params: PlanParams,
+    q_start: FloatArray,
+    build: Callable[[FloatArray, FloatArray, FloatArray], Built],
+) -> Built:
+    """``build(q_back, T_back, T_at)`` for the pose the pre-grasp distance back from ``T_target``:
+    solved from the start joints (the half turn nearer them: the wrist turns least), else from
+    home (the branch further from the joint limits: a redundant arm's IK lands elsewhere).
+
+    Raises:
+        MotionError: The first error, when neither builds.
+    """
+    seeds = [np.array(kin.spec.home), np.array(kin.spec.observe)]
     first: MotionError | None = None
     tried: list[FloatArray] = []
     for q_near in (q_start, np.array(kin.spec.home)):
         try:
-            q_pre, T_pre, T_at = _backed_off(kin, T_grasp, params.pregrasp_height_m, seeds, q_near)
-            if any(np.allclose(q_pre, q) for q in tried):
+            q_back, T_back, T_at = _backed_off(kin, T_target, params.pregrasp_height_m, seeds, q_near)
+            if any(np.allclose(q_back, q) for q in tried):
                 continue
-            tried.append(q_pre)
-            pregrasp, approach = _approach(kin, q_start, q_pre, T_pre, T_at, params)
-            return pregrasp, approach, T_at
+            tried.append(q_back)
+            return build(q_back, T_back, T_at)
         except MotionError as exc:
             first = first or exc
     assert first is not None
@@ -422,7 +432,13 @@ def plan_pick(
     joints = spec.arm_joints
     observe = np.array(spec.observe)
     seeds = [np.array(spec.home), observe]
-    pregrasp, approach, T_grasp = _to_grasp(kin, q_start, T_grasp, seeds, params)
+    pregrasp, approach, T_grasp = from_start_or_home(
+        kin,
+        T_grasp,
+        params,
+        q_start,
+        lambda q_pre, T_pre, T_at: (*_approach(kin, q_start, q_pre, T_pre, T_at, params), T_at),
+    )
     yaw = float(np.arctan2(T_grasp[1, 0], T_grasp[0, 0]))
     q_grasp = approach.positions[-1]
     width = spec.gripper.clamp_width(opening_m)
@@ -457,11 +473,11 @@ def plan_pick(
                 checked.append(StepName.PREGRASP)
             except PlanCollision:
                 steps[0] = Step(StepName.OPEN, gripper="open", width_m=width)
-        _check_plan(collision, steps, width, release_width, params, skip=tuple(checked))
+        check_plan(collision, steps, width, release_width, params, skip=tuple(checked))
     return PickPlan(steps=steps, grasp_yaw=yaw, T_grasp=T_grasp)
 
 
-def _check_plan(
+def check_plan(
     collision: CellCollisionModel | None,
     steps: list[Step],
     width_m: float,
@@ -480,87 +496,3 @@ def _check_plan(
             else:
                 collision.set_opening(width_m)
             check_collisions(collision, step, params.collision_step_s)
-
-
-PUSH_ACCEL_M_S2 = 1.0  # the push stroke is contact: it speeds up no harder than this [m/s^2]
-
-
-def plan_push(
-    kin: ArmKinematics,
-    collision: CellCollisionModel | None,
-    q_start: FloatArray,
-    T_start: FloatArray,
-    end_position: FloatArray,
-    params: PlanParams | None = None,
-) -> PickPlan:
-    """A linear push, checked: close the fingers, joint move to the pre-grasp distance back along
-    the hand's approach axis, straight in to ``T_start`` (4, 4; the TCP at push height, vertical or
-    tilted), straight to ``end_position`` (3,) [m], straight back out along the approach axis, joint
-    move back to observe.
-
-    The fingers are closed throughout (the collision model's fingers at the closed width plus
-    the hand's margin); the push line runs at half the line speed.
-
-    Raises:
-        Unreachable, LimitViolation, PlanCollision: The first check that fails.
-    """
-    params = params or PlanParams()
-    seeds = [np.array(kin.spec.home), np.array(kin.spec.observe)]
-    first: MotionError | None = None
-    tried: list[FloatArray] = []
-    # Solved from the start joints, else from home (a redundant arm's IK lands elsewhere; the
-    # branch from home is further from the joint limits), as for a pick.
-    for q_near in (q_start, np.array(kin.spec.home)):
-        try:
-            q_above, T_above, T_down = _backed_off(kin, T_start, params.pregrasp_height_m, seeds, q_near)
-            if any(np.allclose(q_above, q) for q in tried):
-                continue
-            tried.append(q_above)
-            return _push_from(kin, collision, q_start, q_above, T_above, T_down, end_position, params)
-        except MotionError as exc:
-            first = first or exc
-    assert first is not None
-    raise first
-
-
-def _push_from(
-    kin: ArmKinematics,
-    collision: CellCollisionModel | None,
-    q_start: FloatArray,
-    q_above: FloatArray,
-    T_above: FloatArray,
-    T_down: FloatArray,
-    end_position: FloatArray,
-    params: PlanParams,
-) -> PickPlan:
-    """:func:`plan_push` from the backed-off pose ``T_above`` (joints ``q_above``), checked."""
-    spec, dt, scale = kin.spec, params.control_dt_s, params.speed_scale
-    joints = spec.arm_joints
-    observe = np.array(spec.observe)
-    T_end = T_down.copy()
-    T_end[:3, 3] = end_position
-    T_rise = T_end.copy()
-    T_rise[:3, 3] = end_position + (T_above[:3, 3] - T_down[:3, 3])  # back out as it came in
-    speed, accel = params.line_speed_m_s, params.line_accel_m_s2
-    down = cartesian_line(kin, q_above, T_above, T_down, dt, speed, accel, "approach")
-    stroke_accel = min(accel, PUSH_ACCEL_M_S2)
-    push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, stroke_accel, "push")
-    rise = cartesian_line(kin, push.positions[-1], T_end, T_rise, dt, speed, accel, "lift")
-    closed = spec.gripper.closed_width_m
-    plan = PickPlan(
-        steps=[
-            Step(StepName.CLOSE, gripper="close"),
-            Step(StepName.PREGRASP, joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")),
-            Step(StepName.APPROACH, down),
-            Step(StepName.PUSH, push),
-            Step(StepName.LIFT, rise),
-            Step(
-                StepName.RETREAT,
-                joint_move(rise.positions[-1], observe, kin.limits, joints, dt, scale, "retreat"),
-            ),
-        ],
-        grasp_yaw=float(np.arctan2(T_down[1, 0], T_down[0, 0])),
-        T_grasp=T_down,
-    )
-    _check_plan(collision, plan.steps, closed, closed, params)
-    return plan

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from cell.executive.steps import run_plan
+from cell.lab.scenario import object_locations
 from core import StepName
 from core.gripper import HandModel, grasp_frame
 from core.layout import CellLayout
@@ -72,6 +73,7 @@ class PickDemo:
         self.kin = ArmKinematics(arm.spec, arm.T_world_base)
         self.hand = HandModel(arm.spec.gripper, approach_m=plan_params.pregrasp_height_m)
         self.collision = CellCollisionModel(self.kin, layout_boxes(layout), self.hand)
+        self.box_name = ""  # the box placed last (ground truth names it)
 
     def place_box(self, x: float, y: float, yaw: float, rebuild: bool = True) -> None:
         """Rebuild the world (unless not ``rebuild``: the arm stays where it is) and set a 5 cm
@@ -79,7 +81,8 @@ class PickDemo:
         if rebuild:
             self.world.rebuild()
         floor = self.layout.pick_bin.floor_thickness
-        spec = ObjectSpec("box_5cm", "box", "box", (BOX_SIZE_M,) * 3, "", (0.9, 0.35, 0.2, 1.0))
+        self.box_name = f"box_5cm_{len(self.world.scene_objects)}"  # one name per box in the world
+        spec = ObjectSpec(self.box_name, "box", "box", (BOX_SIZE_M,) * 3, "", (0.9, 0.35, 0.2, 1.0))
         self.world.spawn(
             spec, np.array([x, y, floor + BOX_SIZE_M / 2]), quat_xyzw_from_R(R_from_rpy((0, 0, yaw)))
         )
@@ -121,7 +124,7 @@ class PickDemo:
         run = await run_plan(
             replace(plan, steps=steps), self.arm, self.gripper, self.force_n, lambda: self.world.now
         )
-        box = self.world.ground_truth().objects()[-1].location  # the box just placed, scored
+        box = object_locations(self.world)[self.box_name]  # the box just placed, scored
         return DemoPick(
             (x, y),
             yaw,

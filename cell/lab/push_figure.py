@@ -28,7 +28,7 @@ from drivers.sim.arm import SimArm
 from drivers.sim.objects import ObjectSpec
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
-from motion.plan import plan_push
+from motion.push_plan import plan_push
 from perception.geometry import project
 from perception.pipeline import GraspDetector
 from perception.push import Push, PushPlanner

@@ -28,7 +28,8 @@ from cell.executive.skill import Skill
 from cell.executive.table import Outcome
 from core import CellError, FailureKind
 from motion.errors import MotionError
-from motion.plan import Carry, PickPlan, plan_pick, plan_push
+from motion.plan import Carry, PickPlan, plan_pick
+from motion.push_plan import plan_push
 from perception.push import Push, PushPlanner
 from perception.types import GraspPose
 

@@ -21,7 +21,7 @@ from core.gripper import grasp_frame
 from drivers.sim.objects import ObjectSpec
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
-from motion.plan import plan_push
+from motion.push_plan import plan_push
 from perception.pipeline import GraspDetector
 from perception.push import PushPlanner, region_moved
 from tests.conftest import UR5_SIM
