@@ -22,9 +22,11 @@ from cell.checks import check_reach
 from cell.commands import (
     cmd_bench_bus,
     cmd_bench_cycle,
+    cmd_bench_record,
     cmd_cmd,
     cmd_diagram,
     cmd_monitor,
+    cmd_replay,
     cmd_report,
     cmd_run,
     cmd_scenario,
@@ -162,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     run.add_argument("--realtime", action="store_true", help="pace the sim to the wall clock")
     run.add_argument("--wait-start", action="store_true", help="wait for a start command over Zenoh")
+    run.add_argument(
+        "--record", action="store_true", help="write runs/<session>/session.rrd for Rerun (pickcell[record])"
+    )
     run.set_defaults(func=cmd_run)
 
     cycle = bench.add_parser("cycle", help="picks per hour, cycle time, arm wait: concurrent vs sequential")
@@ -171,6 +176,17 @@ def build_parser() -> argparse.ArgumentParser:
     cycle.add_argument("--seed", type=int, default=None)
     cycle.add_argument("--json", action="store_true", help="one JSON line")
     cycle.set_defaults(func=cmd_bench_cycle)
+
+    bench_rec = bench.add_parser(
+        "record", help="--record's cost: scene wall time with and without, bytes per attempt"
+    )
+    bench_rec.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    bench_rec.add_argument("--scenes", type=int, default=3)
+    bench_rec.add_argument("--objects", type=int, default=8)
+    bench_rec.add_argument("--repeats", type=int, default=3, help="each repeat runs every scene both ways")
+    bench_rec.add_argument("--seed", type=int, default=100)
+    bench_rec.add_argument("--json", action="store_true", help="one JSON line")
+    bench_rec.set_defaults(func=cmd_bench_record)
 
     mon = sub.add_parser("monitor", help="live view of every cell found over Zenoh")
     mon.add_argument("--connect", action="append", default=None, help="endpoint, e.g. tcp/127.0.0.1:7447")
@@ -202,7 +218,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument("session", type=Path)
     rep.add_argument("--json", action="store_true")
+    rep.add_argument(
+        "--html",
+        action="store_true",
+        help="also write session.html (a scenario run: report.html and each scene's)",
+    )
     rep.set_defaults(func=cmd_report)
+
+    replay = sub.add_parser("replay", help="open a session's recording (session.rrd) in Rerun's viewer")
+    replay.add_argument("session", type=Path, help="runs/<session> or its session.rrd")
+    replay.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1 instead")
+    replay.add_argument("--port", type=int, default=9090, help="--web: the web viewer's HTTP port")
+    replay.add_argument("--grpc-port", type=int, default=9876, help="--web: the recording's gRPC port")
+    replay.set_defaults(func=cmd_replay)
 
     diagram = sub.add_parser("diagram", help="write the controller's state machine (Graphviz dot)")
     diagram.add_argument("--out", type=Path, default=Path("docs/state_machine.dot"))
@@ -262,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="replace the configs' grasp scorer (for comparisons)",
     )
+    scenario.add_argument("--record", action="store_true", help="a session.rrd per scene (pickcell[record])")
     scenario.set_defaults(func=cmd_scenario)
 
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")

@@ -34,7 +34,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     for warning in config.warnings():
         print(f"warning: {warning}", file=sys.stderr)
     seed = config.seed if args.seed is None else args.seed
-    result = run_session(config, args.scenes, seed, RunView, wait_for_start=args.wait_start, stage=sim_stage)
+    result = run_session(
+        config,
+        args.scenes,
+        seed,
+        RunView,
+        wait_for_start=args.wait_start,
+        stage=sim_stage,
+        record=args.record,
+    )
     if result.how is not Ending.CLEARED and result.how is not Ending.GAVE_UP:
         print(f"{result.folder}: session ended {result.how.value}", file=sys.stderr)
     return result.exit_code
@@ -78,14 +86,26 @@ def cmd_bench_cycle(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_record(args: argparse.Namespace) -> int:
+    from cell.bench_record import bench_record
+
+    result = bench_record(args.config, args.scenes, args.objects, args.repeats, args.seed)
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from cell.progress import print_metrics
     from cell.session import report
 
     if (Path(args.session) / "report.json").is_file():  # a scenario run: rescore all its scenes
-        return _report_scenario_run(Path(args.session), args.json)
+        return _report_scenario_run(Path(args.session), args.json, args.html)
 
     session = report(Path(args.session))
+    if args.html:
+        from cell.session_page import write_session_page
+
+        print(f"page: {write_session_page(Path(args.session))}", file=sys.stderr)
     if args.json:
         print(json.dumps(session.as_json()))
     else:
@@ -94,6 +114,12 @@ def cmd_report(args: argparse.Namespace) -> int:
         for line in session.damaged:
             print(f"journal line {line.number}: {line.reason}")
     return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from cell.replay import replay
+
+    return replay(Path(args.session), args.web, args.port, args.grpc_port)
 
 
 def cmd_diagram(args: argparse.Namespace) -> int:
@@ -131,10 +157,10 @@ def cmd_bench_bus(args: argparse.Namespace) -> int:
 
 def cmd_scenario(args: argparse.Namespace) -> int:
     import os
-    import sys
 
     from rich.console import Console
 
+    from cell.lab.scenario_page import write_scenario_page
     from cell.lab.scenario_report import plot_faults, plot_report, print_report
     from cell.lab.scenario_runner import run_suite
     from cell.lab.scenario_suite import load_suite
@@ -162,8 +188,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         )
 
     workers = args.workers or os.cpu_count() or 1
-    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer)
+    if args.record:
+        from cell.recording import require_rerun
+
+        require_rerun()  # before any scene starts
+    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record)
     plot_report(report, Path(report["folder"]) / "report.png")
+    write_scenario_page(report, Path(report["folder"]))  # each scene's page was written beside its journal
     if report.get("faults"):
         plot_faults(report["faults"], Path(report["folder"]) / "report_faults.png")
     if args.json:
@@ -181,9 +212,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report_scenario_run(folder: Path, as_json: bool) -> int:
-    import sys
-
+def _report_scenario_run(folder: Path, as_json: bool, html: bool) -> int:
     from rich.console import Console
 
     from cell.lab.scenario_report import plot_report, print_report
@@ -191,6 +220,11 @@ def _report_scenario_run(folder: Path, as_json: bool) -> int:
 
     report = rescore(folder)
     plot_report(report, folder / "report.png")
+    if html:
+        from cell.lab.scenario_page import write_scenario_page, write_scene_pages
+
+        write_scene_pages(report)
+        print(f"page: {write_scenario_page(report, folder)}", file=sys.stderr)
     if as_json:
         print(json.dumps(report))
     else:

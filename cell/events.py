@@ -1,10 +1,11 @@
 """The cell's one typed event stream: what happened, in order, for every subscriber.
 
-The controller emits; the journal, the Zenoh bus, the CLI's progress view, the detection images and
-the lab's ground-truth recorder subscribe. Subscribers are called synchronously, in the order they
-subscribed, on the event loop's thread: the journal subscribes first, so an event is durable before
-anyone else sees it. A subscriber that must not stop the cell (the bus, a view) catches its own
-errors; one that raises (the journal failing to write) stops the cell like any other fault.
+The controller emits; the journal, the Zenoh bus, the CLI's progress view, the detection images, the
+session recording (``--record``) and the lab's ground-truth recorder subscribe. Subscribers are
+called synchronously, in the order they subscribed, on the event loop's thread: the journal
+subscribes first, so an event is durable before anyone else sees it. A subscriber that must not
+stop the cell (the bus, a view, the recording) catches its own errors; one that raises (the
+journal failing to write) stops the cell like any other fault.
 
 Times named ``t`` are on the drivers' clock [s] (sim time in simulation).
 """
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from cell.records import AttemptRecord
-from core import RGBDFrame
+from core import JointTrajectory, RGBDFrame
 from perception.types import Detection
 
 
@@ -96,6 +97,16 @@ class AttemptStarted:
 
 
 @dataclass(frozen=True)
+class ArmMoving:
+    """The arm was sent ``trajectory`` (a plan step or a return to observe, named ``name``),
+    starting at ``t``: the joint path it is commanded along, sample times from ``t``."""
+
+    name: str
+    trajectory: JointTrajectory
+    t: float
+
+
+@dataclass(frozen=True)
 class AttemptEnded:
     """An attempt was judged: the record is final."""
 
@@ -149,6 +160,7 @@ CellEvent = (
     | SceneStarted
     | Detected
     | AttemptStarted
+    | ArmMoving
     | AttemptEnded
     | SceneEnded
     | FaultRaised

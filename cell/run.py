@@ -29,6 +29,7 @@ from cell.executive.controller import STOP_TIMEOUT_S, Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
+from cell.recording import SessionRecorder, require_rerun
 from cell.session import SessionReport, new_session, report
 from cell.signals import SignalLatch
 
@@ -185,14 +186,19 @@ def run_session(
     objects: int | None = None,
     wait_for_start: bool = False,
     stage: StageFactory | None = None,
+    record: bool = False,
 ) -> SessionResult:
     """Calibrate once, then clear ``scenes`` scenes (seeds ``seed``, ``seed + 1``, ... for a
     stage that makes scenes); returns how it ended and the report recomputed from the journal.
+    With ``record`` the session's events also go to ``session.rrd`` (:mod:`cell.recording`).
 
     Raises:
         CellFault: A driver failed (journaled; the summary is written first).
-        CellError: The drivers could not be built (before any session folder exists) or set up.
+        CellError: The drivers could not be built, or ``record`` without Rerun installed (both
+            before any session folder exists), or the drivers could not be set up.
     """
+    if record:
+        require_rerun()
     config = config.with_world(objects=objects)
     drivers = build_drivers(config)
     with SignalLatch() as signals:
@@ -200,6 +206,13 @@ def run_session(
         events = EventStream()
         events.subscribe(journal_subscriber(journal))
         events.subscribe(DetectionImages(folder / "detections").on_event)
+        recorder = (
+            SessionRecorder(folder, config.layout, drivers, config.perception, config.motion)
+            if record
+            else None
+        )
+        if recorder is not None:
+            events.subscribe(recorder.on_event)
         view = view_factory(config.cell_id, folder) if view_factory is not None else None
         if view is not None:
             events.subscribe(view.on_event)
@@ -219,6 +232,8 @@ def run_session(
             t = run.controller.rig.now() if run.controller is not None else 0.0
             events.emit(SessionEnded(how, run.ran, t))
             journal.close()
+            if recorder is not None:
+                recorder.close()
             result = SessionResult(folder, report(folder), how, signals.first)
             if view is not None:
                 view.final(result.metrics)

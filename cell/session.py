@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from cell.config import CellConfig
-from cell.journal import DamagedLine, Journal, read_journal_checked
+from cell.journal import DamagedLine, Journal, JournalRead, read_journal_checked
 from cell.metrics import SessionMetrics, compute_metrics
 from core.errors import ConfigError
 
@@ -67,8 +67,8 @@ def session_ending(records: list[dict[str, Any]]) -> str:
     return str(ends[-1].get("how", KILLED)) if ends else KILLED
 
 
-def report(folder: Path) -> SessionReport:
-    """A session's report from its journal alone; rewrites its ``summary.json``.
+def read_session_journal(folder: Path) -> JournalRead:
+    """The journal of the session in ``folder``, damaged lines named.
 
     Raises:
         ConfigError: The folder has no journal.
@@ -76,7 +76,16 @@ def report(folder: Path) -> SessionReport:
     path = folder / JOURNAL
     if not path.is_file():
         raise ConfigError(folder, "", f"no {JOURNAL} in this folder (not a session?)")
-    journal = read_journal_checked(path)
+    return read_journal_checked(path)
+
+
+def report(folder: Path) -> SessionReport:
+    """A session's report from its journal alone; rewrites its ``summary.json``.
+
+    Raises:
+        ConfigError: The folder has no journal.
+    """
+    journal = read_session_journal(folder)
     result = SessionReport(compute_metrics(journal.records), session_ending(journal.records), journal.damaged)
     summary: dict[str, Any] = {"session": folder.name, **result.as_json()}
     (folder / SUMMARY).write_text(json.dumps(summary, indent=2), encoding="utf-8")

@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from cell.camera_view import CameraView, pick_bin_roi
 from cell.controller_params import ControllerParams
-from cell.events import EventStream
+from cell.events import ArmMoving, EventStream
 from cell.executive.health import frame_problem
 from cell.executive.steps import joint_move_to
 from cell.hand import hand_model
@@ -191,6 +191,8 @@ class Rig:
         observe = np.array(self.kin.spec.observe)
         if np.abs(q - observe).max() < 1e-3 or (halted is not None and halted()):
             return
-        result = await self.arm.execute(joint_move_to(self.kin, self.motion, q, observe, "to_observe"))
+        move = joint_move_to(self.kin, self.motion, q, observe, "to_observe")
+        self.events.emit(ArmMoving("to_observe", move, self.now()))
+        result = await self.arm.execute(move)
         if result.outcome is not ExecutionOutcome.COMPLETED:
             raise DriverError(self.arm.name, f"return to observe ended {result.outcome.value}")

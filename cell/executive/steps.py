@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cell.events import ArmMoving, EventStream
 from core import DriverError, ExecutionOutcome, FloatArray, GripResult, JointTrajectory
 from drivers.base import Arm, Gripper
 from motion.kinematics import ArmKinematics
@@ -34,9 +35,15 @@ class StepRun:
 
 
 async def run_step(
-    step: Step, arm: Arm, gripper: Gripper, force_n: float, clock: Callable[[], float]
+    step: Step,
+    arm: Arm,
+    gripper: Gripper,
+    force_n: float,
+    clock: Callable[[], float],
+    events: EventStream | None = None,
 ) -> StepRun:
-    """Execute one step; the arm is stopped if this is cancelled or fails mid-motion.
+    """Execute one step; the arm is stopped if this is cancelled or fails mid-motion. A motion is
+    announced on ``events`` (:class:`ArmMoving`) as it is sent.
 
     Raises:
         DriverError: A device failed, or the step has nothing to do.
@@ -45,6 +52,8 @@ async def run_step(
     grip = None
     outcome = ExecutionOutcome.COMPLETED
     if step.trajectory is not None:
+        if events is not None:
+            events.emit(ArmMoving(step.name, step.trajectory, t0))
         try:
             result = await arm.execute(step.trajectory)
         except BaseException:

@@ -75,7 +75,7 @@ def print_report(report: dict[str, Any], console: Console) -> None:
         console.print(f"paper: {paper.get('source', '')} {paper.get('note', '')}".rstrip())
     if report.get("faults"):
         print_faults(report["faults"], console)
-    console.print(f"report: {report['folder']}/report.json and report.png")
+    console.print(f"report: {report['folder']}/report.json, report.png and report.html")
 
 
 def _yes(value: bool) -> str:

@@ -26,6 +26,7 @@ from cell.lab.fault_score import fault_row
 from cell.lab.scenario_score import SceneScore, score_scene, summarise
 from cell.lab.scenario_suite import Suite, load_suite
 from cell.session import JOURNAL
+from cell.session_page import write_session_page
 from core.errors import CellError, ConfigError
 from perception.pipeline import make_scorer
 
@@ -40,6 +41,7 @@ class SceneJob:
     folder: str
     scorer: str | None = None
     fault: int | None = None  # a fault suite: which of its faults this scene injects
+    record: bool = False  # write the scene's session.rrd (cell.recording)
 
 
 def _quiet_worker() -> None:
@@ -66,13 +68,15 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
     root = Path(job.folder)
     error = ""
     try:
-        run_session(config, 1, job.seed, None, root, stage=sim_stage)
+        run_session(config, 1, job.seed, None, root, stage=sim_stage, record=job.record)
     except CellFault:
         pass  # journaled as a fault; the scene is scored as it stands
     except CellError as exc:  # failed outside a scene (calibration, spawning): say so, run on
         error = f"{type(exc).__name__}: {exc}"
     sessions = [d for d in root.iterdir() if (d / JOURNAL).is_file()] if root.is_dir() else []
     records = read_journal(sessions[0] / JOURNAL) if sessions else []
+    if sessions:
+        write_session_page(sessions[0])
     score = score_scene(records, job.seed)
     result = {"robot": job.robot, "session": str(sessions[0]) if sessions else "", **score.as_json()}
     if error and not result["fault"]:
@@ -104,8 +108,10 @@ def run_suite(
     root: Path = Path("runs"),
     on_scene: Callable[[dict[str, Any], int, int], None] | None = None,
     scorer: str | None = None,
+    record: bool = False,
 ) -> dict[str, Any]:
     """Run ``scenes`` (default: all) of the suite's seeds on each robot; returns the report.
+    With ``record`` every scene's session folder gets its ``session.rrd``.
 
     Raises:
         ConfigError: An unknown robot, or a robot config the suite cannot apply to (checked
@@ -128,6 +134,7 @@ def run_suite(
                 str(out / robot / f"fault{i:02d}" / f"seed{seed:05d}"),
                 scorer,
                 i,
+                record,
             )
             for robot in robots
             for i in range(len(suite.faults))
@@ -135,7 +142,7 @@ def run_suite(
         ]
     else:
         jobs = [
-            SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer)
+            SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer, None, record)
             for robot in robots
             for seed in seeds
         ]

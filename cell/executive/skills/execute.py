@@ -38,7 +38,7 @@ async def run_recorded(ctx: SkillContext, step: Step) -> StepRun:
         DriverError: A device failed, or the motion did not complete.
     """
     rig, record = ctx.rig, ctx.scene.current_attempt().record
-    run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+    run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
     record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
     if step.trajectory is not None:
         record.motion_s += run.duration_s

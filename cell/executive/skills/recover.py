@@ -53,7 +53,7 @@ class Retract(Skill):
         rig, attempt = ctx.rig, ctx.scene.current_attempt()
         if attempt.plan is not None:
             lift = attempt.plan.step(StepName.LIFT)
-            await run_step(lift, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now)
+            await run_step(lift, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
             await come_to_rest(rig.arm, lift.trajectory)  # the plan's lift may end rising
         return Outcome.RECOVERED
 
