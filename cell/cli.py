@@ -291,6 +291,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="replace the configs' grasp scorer (for comparisons)",
     )
     scenario.add_argument("--record", action="store_true", help="a session.rrd per scene (pickcell[record])")
+    scenario.add_argument(
+        "--engine",
+        choices=["local", "ray"],
+        default="local",
+        help="where the scenes run (ray: pickcell[ray])",
+    )
+    scenario.add_argument(
+        "--address", default=None, help="--engine ray: a running cluster's HOST:PORT (default: a local one)"
+    )
+    scenario.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        help="runs/<run>: run only its scenes not finished yet, then report",
+    )
     scenario.set_defaults(func=cmd_scenario)
 
     detect = sub.add_parser("detect", help="perceive one seeded sim scene; write det.png and det.json")

@@ -164,6 +164,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     from cell.lab.scenario_report import plot_faults, plot_report, print_report
     from cell.lab.scenario_runner import run_suite
     from cell.lab.scenario_suite import load_suite
+    from cell.lab.scene_engines import LocalEngine, RayEngine, SceneEngine, require_ray
 
     suite = load_suite(args.suite)
     robots = list(suite.robots) if "all" in (args.robot or []) else (args.robot or ["ur5"])
@@ -192,7 +193,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         from cell.recording import require_rerun
 
         require_rerun()  # before any scene starts
-    report = run_suite(suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record)
+    engine: SceneEngine = LocalEngine(workers)
+    if args.engine == "ray":
+        require_ray()  # before any scene starts
+        engine = RayEngine(args.address, workers)
+    report = run_suite(
+        suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record, engine, args.resume
+    )
     plot_report(report, Path(report["folder"]) / "report.png")
     write_scenario_page(report, Path(report["folder"]))  # each scene's page was written beside its journal
     if report.get("faults"):

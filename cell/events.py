@@ -107,6 +107,16 @@ class ArmMoving:
 
 
 @dataclass(frozen=True)
+class MotionCut:
+    """The motion ``name`` ended at ``t`` before its trajectory did: ``outcome`` is how (a
+    protective stop, a stop command, a device error, a cancellation)."""
+
+    name: str
+    outcome: str
+    t: float
+
+
+@dataclass(frozen=True)
 class AttemptEnded:
     """An attempt was judged: the record is final."""
 
@@ -161,6 +171,7 @@ CellEvent = (
     | Detected
     | AttemptStarted
     | ArmMoving
+    | MotionCut
     | AttemptEnded
     | SceneEnded
     | FaultRaised

@@ -14,9 +14,10 @@ import importlib.util
 import logging
 import queue
 import threading
+import uuid
 from pathlib import Path
 
-from cell.events import CellEvent
+from cell.events import CellEvent, Detected
 from cell.hand import hand_model
 from cell.hardware import CellDrivers
 from core import CellError, CellLayout
@@ -31,6 +32,8 @@ RECORDING = "session.rrd"
 APPLICATION_ID = "pickcell"
 FLUSH_TICK_S = 0.5  # the recording's writer batches up to this long [s] ...
 FLUSH_BYTES = 16 * 2**20  # ... or this many bytes
+MAX_BACKLOG = 64  # events queued for the writer beyond which frames are left out
+CLOSE_TIMEOUT_S = 60.0  # the longest a session's end waits for the writer [s]
 INSTALL_HINT = "recording needs Rerun, an optional extra: pip install 'pickcell[record]'"
 
 
@@ -39,6 +42,14 @@ def require_rerun() -> None:
     CellError: Rerun is not installed (the message says how to install it)."""
     if importlib.util.find_spec("rerun") is None:
         raise CellError(INSTALL_HINT)
+
+
+def check_recordable(drivers: CellDrivers) -> None:
+    """Raises:
+    CellError: Rerun is not installed, or the cell has no arm (its joint paths are recorded)."""
+    require_rerun()
+    if drivers.arm is None:
+        raise CellError("a recording needs the cell's arm (its joint paths are recorded)")
 
 
 class SessionRecorder:
@@ -59,13 +70,14 @@ class SessionRecorder:
 
         from cell.recording_log import RecordingLog
 
-        if drivers.arm is None:
-            raise CellError("a recording needs the cell's arm (its joint paths are recorded)")
+        check_recordable(drivers)
+        assert drivers.arm is not None
         kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
         self.path = folder / RECORDING
         self._opened = threading.Event()
         self._queue: queue.SimpleQueue[CellEvent | None] = queue.SimpleQueue()
         self._failed = False
+        self.dropped_frames = 0
         hand = hand_model(kin.spec.gripper, perception, motion)
         sim = drivers.world is not None
 
@@ -73,8 +85,11 @@ class SessionRecorder:
             # Fewer, larger chunks: a session's data comes in bursts (a frame, a move), and each
             # flush costs the writer about the same whatever its size.
             batcher = rr.ChunkBatcherConfig(flush_tick=FLUSH_TICK_S, flush_num_bytes=FLUSH_BYTES)
-            stream = rr.RecordingStream(APPLICATION_ID, recording_id=folder.name, batcher_config=batcher)
+            # A recording's id is unique (scenes of a scenario run share folder names); its name is
+            # the session's.
+            stream = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), batcher_config=batcher)
             stream.save(self.path)
+            stream.send_recording_name(folder.name)
             self._stream = stream
             return RecordingLog(stream, layout, kin, hand, sim)
 
@@ -84,13 +99,25 @@ class SessionRecorder:
         self._opened.wait()
 
     def on_event(self, event: CellEvent) -> None:
-        if not self._failed:
-            self._queue.put(event)
+        """Queue ``event`` for the writer; a frame is dropped (and counted) while the writer is
+        :data:`MAX_BACKLOG` events behind, so a slow disk never holds frames without bound."""
+        if self._failed:
+            return
+        if isinstance(event, Detected) and self._queue.qsize() >= MAX_BACKLOG:
+            self.dropped_frames += 1
+            return
+        self._queue.put(event)
 
     def close(self) -> None:
         """Write what is queued, then close the file (call once, after the session's end)."""
         self._queue.put(None)
-        self._thread.join()
+        self._thread.join(CLOSE_TIMEOUT_S)
+        if self._thread.is_alive():
+            log.error("the recording %s did not finish writing within %.0f s", self.path, CLOSE_TIMEOUT_S)
+        if self.dropped_frames:
+            log.warning(
+                "the recording %s left out %d frames (its writer fell behind)", self.path, self.dropped_frames
+            )
         if not hasattr(self, "_stream"):
             return
         try:

@@ -34,6 +34,7 @@ from cell.events import (
     FaultRaised,
     Interrupted,
     MetricsUpdated,
+    MotionCut,
     SceneEnded,
     SceneStarted,
     SessionEnded,
@@ -121,7 +122,9 @@ class RecordingLog:
         self._bin_box: tuple[int, int, int, int] | None = None
         self._texts: dict[str, Pending] = defaultdict(Pending)  # entity -> (text, level) rows
         self._joints = Pending()  # (n_joints,) rows
-        self._paths = Pending()  # ((N, 3) strip, label) rows
+        self._paths = Pending()  # ((N, 3) strip, label, (N,) times [s]) rows
+        self._move_rows: int | None = None  # where the last move's rows start in ``_joints``
+        stream.set_time(ATTEMPT_TIMELINE, sequence=0)  # before the first attempt
         self._log_cell()
         stream.log(ENTITY["joints"], rr.SeriesLines(names=list(kin.spec.arm_joints)), static=True)
         stream.send_blueprint(default_layout())
@@ -160,9 +163,13 @@ class RecordingLog:
                 self._attempts += 1
                 self.stream.set_time(ATTEMPT_TIMELINE, sequence=self._attempts)
                 self._at(event.frame.timestamp)
+                for entity in ("grasp", "push"):  # the last attempt's action is not this one's
+                    self.stream.log(ENTITY[entity], rr.Clear(recursive=False))
                 self._candidates(event.detection)
             case ArmMoving():
                 self._motion(event)
+            case MotionCut():
+                self._cut(event)
             case AttemptEnded():
                 self._at(None)
                 self._attempt(event)
@@ -208,7 +215,7 @@ class RecordingLog:
                 rr.Scalars.columns(scalars=np.array(self._joints.take_values())),
             )
         if self._paths.times:
-            strips, labels = zip(*self._paths.take_values(), strict=True)
+            strips, labels, _ = zip(*self._paths.take_values(), strict=True)
             columns = rr.LineStrips3D.columns(
                 strips=list(strips), labels=list(labels), colors=[AMBER] * len(strips)
             )
@@ -315,6 +322,8 @@ class RecordingLog:
         outcome = "success" if r.success else (r.failure.value if r.failure else "failed")
         action = f"{r.action}, {r.rung}" if r.rung not in ("", r.action) else r.action
         line = f"scene {event.scene} attempt {r.index} ({action}): {outcome}"
+        if r.rejected:  # every reason, perception's and the planner's (planner_*), with its count
+            line += " [rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(r.rejected.items())) + "]"
         level = rr.TextLogLevel.INFO if r.success else rr.TextLogLevel.WARN
         self.stream.log(
             ENTITY["attempts"], rr.TextLog(line + (f" - {r.detail}" if r.detail else ""), level=level)
@@ -358,11 +367,26 @@ class RecordingLog:
         dt = float(traj.times[1] - traj.times[0]) if len(traj.times) > 1 else 1.0
         step = max(1, round(1.0 / (MAX_PATH_RATE_HZ * max(dt, 1e-6))))
         keep = np.unique(np.r_[np.arange(0, len(traj.times), step), len(traj.times) - 1])
-        q = traj.positions[keep]
-        for t, qi in zip(event.t + traj.times[keep], q, strict=True):
+        q, times = traj.positions[keep], event.t + traj.times[keep]
+        self._move_rows = len(self._joints.times)
+        for t, qi in zip(times, q, strict=True):
             self._joints.add(float(t), self._attempts, qi)
         tcp = np.array([self.kin.fk(qi)[:3, 3] for qi in q])
-        self._paths.add(event.t, self._attempts, (tcp, event.name))
+        self._paths.add(event.t, self._attempts, (tcp, event.name, times))
+
+    def _cut(self, event: MotionCut) -> None:
+        """The last move ended at ``event.t``: what it was sent to do after that never happened."""
+        self._event(event.t, f"move {event.name} ended early: {event.outcome}", rr.TextLogLevel.WARN)
+        rows, start = self._joints, self._move_rows
+        if start is not None:
+            keep = [i for i in range(len(rows.times)) if i < start or rows.times[i] <= event.t]
+            rows.times = [rows.times[i] for i in keep]
+            rows.attempts = [rows.attempts[i] for i in keep]
+            rows.values = [rows.values[i] for i in keep]
+        if self._paths.values:
+            tcp, name, times = self._paths.values[-1]
+            self._paths.values[-1] = (tcp[times <= event.t + 1e-9], name, times[times <= event.t + 1e-9])
+        self._move_rows = None
 
     def _metrics(self, metrics: dict[str, Any]) -> None:
         for key in METRICS:

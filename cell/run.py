@@ -29,7 +29,7 @@ from cell.executive.controller import STOP_TIMEOUT_S, Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
-from cell.recording import SessionRecorder, require_rerun
+from cell.recording import SessionRecorder, check_recordable, require_rerun
 from cell.session import SessionReport, new_session, report
 from cell.signals import SignalLatch
 
@@ -201,6 +201,8 @@ def run_session(
         require_rerun()
     config = config.with_world(objects=objects)
     drivers = build_drivers(config)
+    if record:
+        check_recordable(drivers)  # before the session's folder exists
     with SignalLatch() as signals:
         folder, journal = new_session(config, root)
         events = EventStream()
@@ -230,10 +232,12 @@ def run_session(
             raise
         finally:
             t = run.controller.rig.now() if run.controller is not None else 0.0
-            events.emit(SessionEnded(how, run.ran, t))
-            journal.close()
-            if recorder is not None:
-                recorder.close()
+            try:
+                events.emit(SessionEnded(how, run.ran, t))
+                journal.close()
+            finally:
+                if recorder is not None:
+                    recorder.close()
             result = SessionResult(folder, report(folder), how, signals.first)
             if view is not None:
                 view.final(result.metrics)

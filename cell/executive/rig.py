@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from cell.camera_view import CameraView, pick_bin_roi
 from cell.controller_params import ControllerParams
-from cell.events import ArmMoving, EventStream
+from cell.events import ArmMoving, EventStream, MotionCut
 from cell.executive.health import frame_problem
 from cell.executive.steps import joint_move_to
 from cell.hand import hand_model
@@ -195,4 +195,5 @@ class Rig:
         self.events.emit(ArmMoving("to_observe", move, self.now()))
         result = await self.arm.execute(move)
         if result.outcome is not ExecutionOutcome.COMPLETED:
+            self.events.emit(MotionCut("to_observe", result.outcome.value, self.now()))
             raise DriverError(self.arm.name, f"return to observe ended {result.outcome.value}")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cell.events import ArmMoving, EventStream
+from cell.events import ArmMoving, EventStream, MotionCut
 from core import DriverError, ExecutionOutcome, FloatArray, GripResult, JointTrajectory
 from drivers.base import Arm, Gripper
 from motion.kinematics import ArmKinematics
@@ -43,7 +43,8 @@ async def run_step(
     events: EventStream | None = None,
 ) -> StepRun:
     """Execute one step; the arm is stopped if this is cancelled or fails mid-motion. A motion is
-    announced on ``events`` (:class:`ArmMoving`) as it is sent.
+    announced on ``events`` as it is sent (:class:`ArmMoving`), and again if it ends early
+    (:class:`MotionCut`).
 
     Raises:
         DriverError: A device failed, or the step has nothing to do.
@@ -56,13 +57,18 @@ async def run_step(
             events.emit(ArmMoving(step.name, step.trajectory, t0))
         try:
             result = await arm.execute(step.trajectory)
-        except BaseException:
+        except BaseException as exc:
             try:
                 await arm.stop()
             except Exception:  # the motion's own error (or cancellation) is the one to report
                 log.exception("%s: stop after %s failed", arm.name, step.name)
+            if events is not None:
+                how = "cancelled" if isinstance(exc, asyncio.CancelledError) else type(exc).__name__
+                events.emit(MotionCut(step.name, how, clock()))
             raise
         outcome = result.outcome
+        if outcome is not ExecutionOutcome.COMPLETED and events is not None:
+            events.emit(MotionCut(step.name, outcome.value, clock()))
     elif step.gripper == "close":
         grip = await gripper.close(force_n)
     elif step.gripper == "open":

@@ -10,86 +10,20 @@ result of a scene depends only on its seed, not on the worker count or the order
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from cell.allocator import keep_freed_memory
-from cell.executive.controller import CellFault
 from cell.journal import read_journal
 from cell.lab.fault_score import fault_row
 from cell.lab.scenario_score import SceneScore, score_scene, summarise
-from cell.lab.scenario_suite import Suite, load_suite
+from cell.lab.scenario_suite import Suite
+from cell.lab.scene_engines import LocalEngine, SceneEngine
+from cell.lab.scene_job import SceneJob, finished, scene_row
 from cell.session import JOURNAL
-from cell.session_page import write_session_page
-from core.errors import CellError, ConfigError
+from core.errors import ConfigError
 from perception.pipeline import make_scorer
-
-
-@dataclass(frozen=True)
-class SceneJob:
-    """One scene to run: which suite, robot and seed, and the folder its session goes in."""
-
-    suite_path: str
-    robot: str
-    seed: int
-    folder: str
-    scorer: str | None = None
-    fault: int | None = None  # a fault suite: which of its faults this scene injects
-    record: bool = False  # write the scene's session.rrd (cell.recording)
-
-
-def _quiet_worker() -> None:
-    """One compute thread per worker process: the scenes themselves fill the cores. A spawned
-    worker does not run ``cell``'s startup, so it keeps freed memory here (cell/allocator.py)."""
-    os.environ["OMP_NUM_THREADS"] = "1"
-    keep_freed_memory()
-    import cv2
-
-    cv2.setNumThreads(1)
-    import logging
-
-    logging.getLogger().setLevel(logging.WARNING)
-
-
-def run_scene_job(job: SceneJob) -> dict[str, Any]:
-    """Run and score one scene (in a worker process); returns the scene's score as JSON data."""
-    from cell.lab.scenario import sim_stage
-    from cell.run import run_session
-
-    suite = load_suite(job.suite_path)
-    fault = suite.faults[job.fault] if job.fault is not None else None
-    config = suite.config_for(job.robot, job.scorer, fault)
-    root = Path(job.folder)
-    error = ""
-    try:
-        run_session(config, 1, job.seed, None, root, stage=sim_stage, record=job.record)
-    except CellFault:
-        pass  # journaled as a fault; the scene is scored as it stands
-    except CellError as exc:  # failed outside a scene (calibration, spawning): say so, run on
-        error = f"{type(exc).__name__}: {exc}"
-    sessions = [d for d in root.iterdir() if (d / JOURNAL).is_file()] if root.is_dir() else []
-    records = read_journal(sessions[0] / JOURNAL) if sessions else []
-    if sessions:
-        write_session_page(sessions[0])
-    score = score_scene(records, job.seed)
-    result = {"robot": job.robot, "session": str(sessions[0]) if sessions else "", **score.as_json()}
-    if error and not result["fault"]:
-        result["fault"] = error
-    if fault is not None:
-        folder = sessions[0] if sessions else None
-        result["injected"] = {
-            "fault_index": job.fault,
-            "name": fault.label,
-            "kind": fault.kind,
-            **fault_row(folder),
-        }
-    return result
 
 
 def _scene_from_json(data: dict[str, Any]) -> SceneScore:
@@ -98,6 +32,9 @@ def _scene_from_json(data: dict[str, Any]) -> SceneScore:
     fields = {k: v for k, v in data.items() if k in SceneScore.__dataclass_fields__}
     fields["attempts"] = [AttemptScore(**a) for a in data["attempts"]]
     return SceneScore(**fields)
+
+
+RUN_MANIFEST = "run.json"  # what a run was asked for: a resumed run must ask for the same
 
 
 def run_suite(
@@ -109,13 +46,17 @@ def run_suite(
     on_scene: Callable[[dict[str, Any], int, int], None] | None = None,
     scorer: str | None = None,
     record: bool = False,
+    engine: SceneEngine | None = None,
+    resume: Path | None = None,
 ) -> dict[str, Any]:
     """Run ``scenes`` (default: all) of the suite's seeds on each robot; returns the report.
-    With ``record`` every scene's session folder gets its ``session.rrd``.
+    With ``record`` every scene's session folder gets its ``session.rrd``. ``engine`` runs the
+    scenes (default: a local process pool of ``workers``). ``resume`` continues the run in that
+    folder: scenes whose journals are complete are scored as they are, torn ones run again.
 
     Raises:
-        ConfigError: An unknown robot, or a robot config the suite cannot apply to (checked
-            before any scene starts).
+        ConfigError: An unknown robot, or a robot config the suite cannot apply to, or a resumed
+            run that was asked for something else (all checked before any scene starts).
     """
     for robot in robots:
         config = suite.config_for(robot, scorer)  # every config problem shows before the first scene
@@ -123,10 +64,57 @@ def run_suite(
     seeds = suite.seeds[: scenes or len(suite.seeds)]
     if scenes and scenes > len(suite.seeds):
         raise ConfigError(suite.path, "seeds", f"{scenes} scenes asked, the suite lists {len(suite.seeds)}")
-    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    out = root / f"scenario-{suite.name}{'-' + scorer if scorer else ''}-{stamp}"
-    if suite.faults:  # a fault suite: each seed's scene once per fault
-        jobs = [
+    manifest = {"suite": suite.name, "robots": list(robots), "seeds": list(seeds), "scorer": scorer}
+    if resume is not None:
+        out = resume
+        check_manifest(out, manifest)
+    else:
+        stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        out = root / f"scenario-{suite.name}{'-' + scorer if scorer else ''}-{stamp}"
+        out.mkdir(parents=True, exist_ok=True)
+        (out / RUN_MANIFEST).write_text(json.dumps(manifest, indent=2), encoding="utf-8")
+    jobs = suite_jobs(suite, robots, seeds, out, scorer, record)
+    done = [job for job in jobs if resume is not None and finished(job)]
+    results: list[dict[str, Any]] = [scene_row(job) for job in done]
+    for i, result in enumerate(results, start=1):
+        if on_scene is not None:
+            on_scene(result, i, len(jobs))
+    started = time.perf_counter()
+    todo = [job for job in jobs if job not in done]
+
+    def on_row(result: dict[str, Any]) -> None:
+        results.append(result)
+        if on_scene is not None:
+            on_scene(result, len(results), len(jobs))
+
+    (engine or LocalEngine(workers)).run(todo, on_row)
+    report: dict[str, Any] = {
+        "suite": suite.name,
+        "suite_file": str(suite.path),
+        "description": suite.description,
+        "paper": suite.paper.model_dump() if suite.paper else None,
+        "seeds": list(seeds),
+        "scorer": scorer or "config",
+        "workers": workers,
+        "engine": (engine or LocalEngine(workers)).name,
+        "resumed_scenes": len(done),
+        "wall_s": round(time.perf_counter() - started, 1),
+        "folder": str(out),
+        "robots": _by_robot(results, robots),
+    }
+    if suite.faults:
+        report["faults"] = fault_rows(results)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
+    return report
+
+
+def suite_jobs(
+    suite: Suite, robots: Sequence[str], seeds: Sequence[int], out: Path, scorer: str | None, record: bool
+) -> list[SceneJob]:
+    """Every scene of the run, in the report's order (a fault suite: each seed once per fault)."""
+    if suite.faults:
+        return [
             SceneJob(
                 str(suite.path),
                 robot,
@@ -140,40 +128,23 @@ def run_suite(
             for i in range(len(suite.faults))
             for seed in seeds
         ]
-    else:
-        jobs = [
-            SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer, None, record)
-            for robot in robots
-            for seed in seeds
-        ]
-    results: list[dict[str, Any]] = []
-    started = time.perf_counter()
-    with ProcessPoolExecutor(
-        max_workers=max(1, workers), mp_context=get_context("spawn"), initializer=_quiet_worker
-    ) as pool:
-        futures = [pool.submit(run_scene_job, job) for job in jobs]
-        for done, future in enumerate(as_completed(futures), start=1):
-            result = future.result()
-            results.append(result)
-            if on_scene is not None:
-                on_scene(result, done, len(jobs))
-    report: dict[str, Any] = {
-        "suite": suite.name,
-        "suite_file": str(suite.path),
-        "description": suite.description,
-        "paper": suite.paper.model_dump() if suite.paper else None,
-        "seeds": list(seeds),
-        "scorer": scorer or "config",
-        "workers": workers,
-        "wall_s": round(time.perf_counter() - started, 1),
-        "folder": str(out),
-        "robots": _by_robot(results, robots),
-    }
-    if suite.faults:
-        report["faults"] = fault_rows(results)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
-    return report
+    return [
+        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer, None, record)
+        for robot in robots
+        for seed in seeds
+    ]
+
+
+def check_manifest(folder: Path, asked: dict[str, Any]) -> None:
+    """Raises:
+    ConfigError: ``folder`` is not a scenario run, or it was run for something else."""
+    path = folder / RUN_MANIFEST
+    if not path.is_file():
+        raise ConfigError(folder, "", f"no {RUN_MANIFEST} here: not a scenario run that can be resumed")
+    ran = json.loads(path.read_text(encoding="utf-8"))
+    for key, value in asked.items():
+        if ran.get(key) != value:
+            raise ConfigError(path, key, f"the run was for {ran.get(key)!r}, this asks for {value!r}")
 
 
 def fault_rows(results: list[dict[str, Any]]) -> list[dict[str, Any]]:

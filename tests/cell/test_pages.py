@@ -4,7 +4,6 @@ nothing is fetched from anywhere but the page itself."""
 
 from __future__ import annotations
 
-import os
 import re
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -13,6 +12,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 from playwright.sync_api import Browser, Page, Route, sync_playwright
 
 from cell.cli import main
@@ -87,8 +87,10 @@ def screenshot_has_content(page: Page, out: Path) -> bool:
     return img is not None and img.shape[0] > 500 and float(np.std(img)) > 10.0
 
 
-def test_the_session_page_has_a_row_per_attempt_and_loads_offline(tmp_path: Path) -> None:
-    os.chdir(tmp_path)
+def test_the_session_page_has_a_row_per_attempt_and_loads_offline(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
     assert main(["run", str(REPO / "configs" / "ur5_sim.yaml"), "--objects", "3", "--seed", "3"]) == 0
     (folder,) = list((tmp_path / "runs").iterdir())
     assert main(["report", str(folder), "--html"]) == 0

@@ -4,11 +4,13 @@ recording does not change what the cell does; `cell replay --web` serves it on l
 from __future__ import annotations
 
 import os
+import socket
 import subprocess
 import sys
 import time
 import urllib.request
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +18,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 import pytest
+import rerun
 import rerun.chunk
 
 from cell import recording
@@ -28,8 +31,10 @@ from cell.metrics import SessionMetrics
 from cell.recording import RECORDING
 from cell.recording_log import ENTITY, SIM_TIMELINE
 from cell.run import SessionResult, run_session
+from perception.types import Reject
 from tests.conftest import REPO
 
+REASONS = {reason.value for reason in Reject}  # a rejected candidate's label starts with its reason
 SEED, OBJECTS = 3, 3  # a scene the UR5 clears in a few attempts (tests/cell/test_sim_session.py)
 
 
@@ -67,8 +72,12 @@ def _session(root: Path, record: bool) -> Recorded:
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory: pytest.TempPathFactory) -> Recorded:
-    return _session(tmp_path_factory.mktemp("recorded"), record=True)
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded]:
+    rerun.set_strict_mode(True)  # a misused Rerun call raises (and fails the recording) instead of warning
+    try:
+        yield _session(tmp_path_factory.mktemp("recorded"), record=True)
+    finally:
+        rerun.set_strict_mode(False)
 
 
 def read_rows(path: Path) -> dict[str, list[dict[str, Any]]]:
@@ -112,16 +121,21 @@ def test_the_recording_reads_back_as_the_journal_tells_the_session(recorded: Rec
     def entity(name: str) -> list[dict[str, Any]]:
         return rows["/" + ENTITY[name]]
 
-    # Every perceived frame, once, in order; the attempts' frames among them.
+    # Every perceived frame, once, in order; the attempts' frames among them; depth in millimetres
+    # under a pinhole of its own resolution.
     frames = entity("rgb")
     assert len(frames) == len(seen.frames) == len(entity("depth"))
+    assert {r["DepthImage:meter"][0] for r in entity("depth")} == {1000.0}
+    labels = [label for r in rows["/" + ENTITY["rejected"]] for label in r["LineStrips2D:labels"] or []]
+    assert labels and {label.split(":")[0] for label in labels} <= REASONS
     assert {a["frame_seq"] for a in attempts} <= set(seen.frames)
 
     # Per attempt: its validated grasps in 3-D, and the chosen grasp where the journal has it.
     candidates = entity("candidates")
     assert [len(r["Points3D:positions"]) for r in candidates] == seen.grasps_per_attempt
     assert [r["attempt"] for r in candidates] == list(range(1, len(attempts) + 1))
-    chosen = entity("grasp")
+    chosen = [r for r in entity("grasp") if r.get("Transform3D:translation")]  # not the clears
+    assert len(entity("grasp")) - len(chosen) == len(attempts)  # cleared as each attempt starts
     journaled = [a for a in attempts if a["grasp"] is not None]
     assert len(chosen) == len(journaled)
     for row, a in zip(chosen, journaled, strict=True):
@@ -167,7 +181,7 @@ def test_record_without_rerun_says_how_to_install_it(
     monkeypatch.setattr(
         recording.importlib.util, "find_spec", lambda name, *a: None if name == "rerun" else real(name, *a)
     )
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)
     code = main(["run", str(REPO / "configs" / "ur5_sim.yaml"), "--record"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
@@ -175,9 +189,17 @@ def test_record_without_rerun_says_how_to_install_it(
     assert not (tmp_path / "runs").exists()  # nothing started
 
 
-def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded, tmp_path: Path) -> None:
-    port, grpc_port = 19391, 19392
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded) -> None:
+    port, grpc_port = free_port(), free_port()
     cell = Path(sys.executable).parent / "cell"
+    # CI set: Rerun's viewer keeps its usage analytics off (it sends nothing beyond loopback).
+    env = {**os.environ, "CI": "1"}
     proc = subprocess.Popen(
         [
             str(cell),
@@ -192,6 +214,7 @@ def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded, tmp_path: 
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        env=env,
     )
     try:
         deadline, status = time.monotonic() + 60.0, None
@@ -202,6 +225,8 @@ def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded, tmp_path: 
             except OSError:
                 time.sleep(0.5)
         assert status == 200
+        with socket.create_connection(("127.0.0.1", grpc_port), timeout=5.0):
+            pass  # the recording's gRPC server answers on loopback too
     finally:
         proc.terminate()
         out, _ = proc.communicate(timeout=30)
@@ -209,7 +234,7 @@ def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded, tmp_path: 
         f"web viewer: http://127.0.0.1:{port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy"
         in out
     )
-    assert "0.0.0.0" not in out  # bound to loopback only
+    assert f"127.0.0.1:{grpc_port}" in out and "0.0.0.0" not in out  # bound to loopback only
 
 
 def test_replay_of_a_session_without_a_recording_names_it(

@@ -1,0 +1,119 @@
+"""Where a run's scenes run: a local process pool (the default, no extra package) or Ray.
+
+Both call the same scene function (:func:`cell.lab.scene_job.run_scene_job`) and hand each row to
+the runner as it comes; the scenes' artefacts go to the run folder (on a cluster: storage every
+node mounts at the same path). A scene's row depends on its job alone, so the engine and its
+worker count change how long a run takes, never its report.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from typing import Any, Protocol
+
+from cell.lab.scene_job import SceneJob, quiet_worker, run_scene_job
+from core.errors import CellError
+
+Row = dict[str, Any]
+
+
+class SceneEngine(Protocol):
+    """Runs scene jobs, calling ``on_row`` with each scene's row as it is done (any order)."""
+
+    name: str
+
+    def run(self, jobs: Sequence[SceneJob], on_row: Callable[[Row], None]) -> None: ...
+
+
+class LocalEngine:
+    """One spawned process per scene, ``workers`` at a time (spawned, not forked: PyBullet and
+    Zenoh keep per-process state)."""
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = max(1, workers)
+
+    def run(self, jobs: Sequence[SceneJob], on_row: Callable[[Row], None]) -> None:
+        if not jobs:
+            return
+        with ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=get_context("spawn"), initializer=quiet_worker
+        ) as pool:
+            futures = [pool.submit(run_scene_job, job) for job in jobs]
+            for future in as_completed(futures):
+                on_row(future.result())
+
+
+RAY_HINT = "the Ray engine needs Ray, an optional extra: pip install 'pickcell[ray]'"
+BATCH_SCENES = 2  # scenes per Ray task: a few tasks per worker, not one per tiny job (Ray's advice)
+TASK_RETRIES = 3  # a task whose worker process died runs again (its scenes' torn folders removed)
+
+
+def run_scene_batch(jobs: list[SceneJob]) -> list[Row]:
+    """A Ray task: run a few scenes one after another in this worker; only their rows go back
+    (the artefacts are in the run folder)."""
+    quiet_worker()
+    return [run_scene_job(job) for job in jobs]
+
+
+class RayEngine:
+    """Scenes as Ray tasks in batches of :data:`BATCH_SCENES`, at most two tasks per CPU in
+    flight, collected with ``ray.wait`` as they finish. ``address`` joins a running cluster
+    (``HOST:PORT``); without it a local one is started bound to 127.0.0.1, dashboard off, and shut
+    down after the run. Workers write into the run folder, so on a cluster it must be on storage
+    every node mounts at the same path."""
+
+    name = "ray"
+
+    def __init__(self, address: str | None, workers: int) -> None:
+        self.address = address
+        self.workers = max(1, workers)
+
+    def run(self, jobs: Sequence[SceneJob], on_row: Callable[[Row], None]) -> None:
+        ray = require_ray()
+        if not jobs:
+            return
+        if self.address is None:
+            ray.init(
+                num_cpus=self.workers,
+                include_dashboard=False,
+                _node_ip_address=LOOPBACK,
+                object_store_memory=OBJECT_STORE_BYTES,
+                log_to_driver=False,
+            )
+        else:
+            ray.init(address=self.address, log_to_driver=False)
+        try:
+            task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(run_scene_batch)
+            batches = [list(jobs[i : i + BATCH_SCENES]) for i in range(0, len(jobs), BATCH_SCENES)]
+            in_flight_max = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
+            pending: list[Any] = []
+            while batches or pending:
+                while batches and len(pending) < in_flight_max:
+                    pending.append(task.remote(batches.pop(0)))
+                ready, pending = ray.wait(pending, num_returns=1)
+                for ref in ready:
+                    for row in ray.get(ref):
+                        on_row(row)
+        finally:
+            ray.shutdown()
+
+
+LOOPBACK = "127.0.0.1"
+OBJECT_STORE_BYTES = 256 * 2**20  # rows are small: a local cluster needs little shared memory
+
+
+def require_ray() -> Any:
+    """Ray, imported.
+
+    Raises:
+        CellError: Ray is not installed (the message says how to install it).
+    """
+    try:
+        import ray
+    except ImportError as exc:
+        raise CellError(RAY_HINT) from exc
+    return ray

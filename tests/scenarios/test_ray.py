@@ -1,0 +1,127 @@
+"""The Ray engine: a cluster on loopback runs the same scenes to the same report as the local
+engine, and a worker killed mid-run costs a retry, not a scene.
+
+Ray 2.61 binds its GCS and raylet to every interface and its runtime-env agent to the address it
+detects, whatever ``--node-ip-address`` says; so each cluster here runs in a network namespace of
+its own that has nothing but loopback (``unshare --net``): this machine's own address is never
+used, and nothing of the cluster is reachable from outside it.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from tests.conftest import REPO
+
+BIN = Path(sys.executable).parent
+RAY_PORT = 26379  # inside the namespace: nothing else listens there
+RAY_START = (
+    f"{BIN / 'ray'} start --head --node-ip-address=127.0.0.1 --port={RAY_PORT} --include-dashboard=false "
+    "--num-cpus=2 --disable-usage-stats --object-store-memory=268435456"
+)
+
+
+def in_loopback_namespace(command: str) -> list[str]:
+    """``command`` in a fresh network namespace with only loopback up, a Ray head started first
+    and stopped after."""
+    script = (
+        "set -e; ip link set lo up; export RAY_USAGE_STATS_ENABLED=0; "
+        f"{RAY_START} >/dev/null; trap '{BIN / 'ray'} stop --force >/dev/null 2>&1' EXIT; {command}"
+    )
+    return ["unshare", "--net", "--map-root-user", "sh", "-c", script]
+
+
+def scenario(suite: str, scenes: int, out: Path, *extra: str) -> str:
+    args = [
+        str(BIN / "cell"),
+        "scenario",
+        str(REPO / "configs" / "scenarios" / suite),
+        "--scenes",
+        str(scenes),
+    ]
+    return shlex.join([*args, "--out", str(out), "--json", *extra])
+
+
+def last_json(stdout: str) -> dict[str, Any]:
+    """The report line: `--json` prints it last (Ray's raylet may print its own lines before it,
+    e.g. that a worker died)."""
+    return dict(json.loads(stdout.strip().splitlines()[-1]))
+
+
+def rates(report: dict[str, Any]) -> dict[str, Any]:
+    row = report["robots"]["ur5"]
+    keys = (
+        "success_rate",
+        "completion_rate",
+        "declutter_rate",
+        "action_efficiency",
+        "failure_kinds",
+        "scenes",
+    )
+    scenes = [{k: v for k, v in s.items() if k != "session"} for s in row["scenes_detail"]]
+    return {**{k: row[k] for k in keys}, "scenes_detail": scenes}
+
+
+def test_ray_and_the_local_engine_give_the_same_report(tmp_path: Path) -> None:
+    ray = subprocess.run(
+        in_loopback_namespace(
+            scenario(
+                "clutter8.yaml", 6, tmp_path / "ray", "--engine", "ray", "--address", f"127.0.0.1:{RAY_PORT}"
+            )
+        ),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    local = subprocess.run(
+        shlex.split(scenario("clutter8.yaml", 6, tmp_path / "local", "--workers", "2")),
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    on_ray, on_local = last_json(ray.stdout), last_json(local.stdout)
+    assert on_ray["engine"] == "ray" and on_local["engine"] == "local"
+    ray_report = json.loads((Path(on_ray["folder"]) / "report.json").read_text(encoding="utf-8"))
+    local_report = json.loads((Path(on_local["folder"]) / "report.json").read_text(encoding="utf-8"))
+    assert rates(ray_report) == rates(local_report)
+    assert ray_report["robots"]["ur5"]["scenes"] == 6
+
+
+def test_a_ray_worker_killed_mid_run_is_retried_and_the_report_is_whole(tmp_path: Path) -> None:
+    command = in_loopback_namespace(
+        scenario("single.yaml", 4, tmp_path, "--engine", "ray", "--address", f"127.0.0.1:{RAY_PORT}")
+    )
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    killed = None
+    deadline = time.monotonic() + 120.0
+    while killed is None and time.monotonic() < deadline and proc.poll() is None:
+        found = subprocess.run(["pgrep", "-f", "ray::run_scene_batch"], capture_output=True, text=True)
+        pids = [int(p) for p in found.stdout.split()]
+        if pids:
+            time.sleep(2.0)  # let it get into its scene
+            subprocess.run(["kill", f"-{signal.SIGKILL.value}", str(pids[0])], check=False)
+            killed = pids[0]
+        else:
+            time.sleep(0.2)
+    out, _ = proc.communicate(timeout=600)
+    assert killed is not None and proc.returncode == 0
+    report = json.loads((Path(last_json(out)["folder"]) / "report.json").read_text(encoding="utf-8"))
+    row = report["robots"]["ur5"]
+    assert row["scenes"] == 4 and row["faults"] == 0
+    assert sorted(s["seed"] for s in row["scenes_detail"]) == list(load_seeds("single.yaml", 4))
+    assert all(s["session"] and Path(s["session"]).is_dir() for s in row["scenes_detail"])
+
+
+def load_seeds(suite: str, scenes: int) -> list[int]:
+    from cell.lab.scenario_suite import load_suite
+
+    return list(load_suite(REPO / "configs" / "scenarios" / suite).seeds[:scenes])
