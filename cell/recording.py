@@ -65,37 +65,38 @@ class SessionRecorder:
     ) -> None:
         """Raises:
         CellError: Rerun is not installed, or the cell has no arm."""
-        check_recordable(drivers)
+        require_rerun()
         import rerun as rr
 
         from cell.recording_log import RecordingLog
 
-        assert drivers.arm is not None  # check_recordable said so
+        check_recordable(drivers)
+        assert drivers.arm is not None
         kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
         self.path = folder / RECORDING
+        self._opened = threading.Event()
         self._queue: queue.SimpleQueue[CellEvent | None] = queue.SimpleQueue()
         self._failed = False
         self.dropped_frames = 0
-        self._stream: rr.RecordingStream | None = None
-        try:
+        hand = hand_model(kin.spec.gripper, perception, motion)
+        sim = drivers.world is not None
+
+        def open_log() -> RecordingLog:
             # Fewer, larger chunks: a session's data comes in bursts (a frame, a move), and each
-            # flush costs the writer about the same whatever its size. A recording's id is unique
-            # (scenes of a scenario run share folder names); its name is the session's.
+            # flush costs the writer about the same whatever its size.
             batcher = rr.ChunkBatcherConfig(flush_tick=FLUSH_TICK_S, flush_num_bytes=FLUSH_BYTES)
+            # A recording's id is unique (scenes of a scenario run share folder names); its name is
+            # the session's.
             stream = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), batcher_config=batcher)
             stream.save(self.path)
             stream.send_recording_name(folder.name)
             self._stream = stream
-            hand = hand_model(kin.spec.gripper, perception, motion)
-            self._log = RecordingLog(stream, layout, kin, hand, sim=drivers.world is not None)
-        except Exception:
-            self._failed = True
-            log.exception("cannot record to %s; the session goes on unrecorded", self.path)
-        # Not at a lower priority: the thread holds the GIL while it converts, and one that the
-        # kernel preempts while holding it stalls the controller (measured: 19 % overhead at nice
-        # 10 against 1 % at 0, `cell bench record`).
+            return RecordingLog(stream, layout, kin, hand, sim)
+
+        self._open_log = open_log
         self._thread = threading.Thread(target=self._work, name="recorder", daemon=True)
         self._thread.start()
+        self._opened.wait()
 
     def on_event(self, event: CellEvent) -> None:
         """Queue ``event`` for the writer; a frame is dropped (and counted) while the writer is
@@ -117,7 +118,7 @@ class SessionRecorder:
             log.warning(
                 "the recording %s left out %d frames (its writer fell behind)", self.path, self.dropped_frames
             )
-        if self._stream is None:
+        if not hasattr(self, "_stream"):
             return
         try:
             self._stream.flush()
@@ -126,6 +127,16 @@ class SessionRecorder:
             log.exception("closing the recording %s failed", self.path)
 
     def _work(self) -> None:
+        # Not at a lower priority: this thread holds the GIL while it converts, and one that the
+        # kernel preempts while holding it stalls the controller (measured: 19 % overhead at nice
+        # 10 against 1 % at 0, `cell bench record`).
+        try:
+            self._log = self._open_log()
+        except Exception:
+            self._failed = True
+            log.exception("cannot record to %s; the session goes on unrecorded", self.path)
+        finally:
+            self._opened.set()
         while (event := self._queue.get()) is not None:
             if self._failed:
                 continue

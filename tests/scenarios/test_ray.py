@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from tests.conftest import REPO
-from tests.scenarios.rates import rates
 
 BIN = Path(sys.executable).parent
 RAY_PORT = 26379  # inside the namespace: nothing else listens there
@@ -54,6 +53,20 @@ def last_json(stdout: str) -> dict[str, Any]:
     """The report line: `--json` prints it last (Ray's raylet may print its own lines before it,
     e.g. that a worker died)."""
     return dict(json.loads(stdout.strip().splitlines()[-1]))
+
+
+def rates(report: dict[str, Any]) -> dict[str, Any]:
+    row = report["robots"]["ur5"]
+    keys = (
+        "success_rate",
+        "completion_rate",
+        "declutter_rate",
+        "action_efficiency",
+        "failure_kinds",
+        "scenes",
+    )
+    scenes = [{k: v for k, v in s.items() if k != "session"} for s in row["scenes_detail"]]
+    return {**{k: row[k] for k in keys}, "scenes_detail": scenes}
 
 
 def test_ray_and_the_local_engine_give_the_same_report(tmp_path: Path) -> None:
