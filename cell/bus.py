@@ -9,6 +9,11 @@ version and timestamps (docs/zenoh.md):
   ``status`` replying the current state and metrics;
 - liveliness token ``alive``.
 
+A cell is a peer that listens (the default: one cell, monitors connect to it) or, in a fleet, a
+client of a Zenoh router that listens on nothing (``mode: client``, ``connect: [ROUTER]``;
+docs/scale.md). Either way it refuses to open when another live cell already holds its key
+prefix: commands must reach exactly the cell addressed.
+
 Zenoh's Python API is synchronous with callbacks on Zenoh's threads: callbacks only hand queries
 to the event loop with ``call_soon_threadsafe``; replies and puts happen on the loop's thread.
 """
@@ -26,7 +31,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import zenoh
-from pydantic import AfterValidator, Field
+from pydantic import AfterValidator, Field, model_validator
 
 from cell.executive.commands import command_names
 from cell.journal import json_default
@@ -36,6 +41,7 @@ from core.params import StrictParams
 log = logging.getLogger(__name__)
 
 SCHEMA = 1
+PREFIX_CHECK_S = 2.0  # the liveliness query's bound; routers and peers answer in about 1 ms
 
 
 # A Zenoh locator: protocol/host:port (IPv6 in brackets), or a Unix socket path; metadata after ?.
@@ -46,7 +52,12 @@ ENDPOINT = re.compile(
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "[::1]")
 
 
-def _endpoint(value: str) -> str:
+def parse_endpoint(value: str) -> str:
+    """``value`` if it is a Zenoh endpoint.
+
+    Raises:
+        ValueError: It is not (the message shows one that is).
+    """
     if not ENDPOINT.match(value) or (":" in value and _port(value) > 65535):
         raise ValueError(f"{value!r} is not a Zenoh endpoint (e.g. tcp/127.0.0.1:7447)")
     return value
@@ -57,14 +68,17 @@ def _port(endpoint: str) -> int:
     return int(tail) if tail.isdigit() else 0
 
 
-Endpoint = Annotated[str, AfterValidator(_endpoint)]
+Endpoint = Annotated[str, AfterValidator(parse_endpoint)]
+
+
+PEER_LISTEN: tuple[str, ...] = ("tcp/127.0.0.1:7447",)
 
 
 class BusParams(StrictParams):
     enabled: bool = True
-    mode: Literal["peer", "client"] = "peer"
-    listen: tuple[Endpoint, ...] = ("tcp/127.0.0.1:7447",)
-    connect: tuple[Endpoint, ...] = ()
+    mode: Literal["peer", "client"] = Field("peer", description="client: a fleet member of a router")
+    listen: tuple[Endpoint, ...] = Field(PEER_LISTEN, description="a peer's endpoints; a client's are none")
+    connect: tuple[Endpoint, ...] = Field((), description="a client's router(s); a peer's other peers")
     prefix: str | None = Field(None, description="key prefix; default pickcell/<cell_id>")
     metrics_period_s: float = Field(1.0, gt=0.0, le=60.0)
     camera_rate_hz: float = Field(0.0, ge=0.0, le=30.0, description="camera/rgb JPEG rate; 0 = off")
@@ -77,6 +91,24 @@ class BusParams(StrictParams):
     zenoh_config: str | None = Field(
         None, description="a Zenoh JSON5 config file applied first (authentication, TLS, access control)"
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _a_client_listens_on_nothing(cls, data: Any) -> Any:
+        """A client connects to its router and listens on nothing: no port to collide on."""
+        if not isinstance(data, dict) or data.get("mode") != "client":
+            return data
+        if data.get("listen"):
+            raise ValueError("a client listens on nothing: drop bus.listen, or use mode peer")
+        if not data.get("connect"):
+            raise ValueError("a client needs bus.connect: its router's endpoint, e.g. tcp/127.0.0.1:7447")
+        return {**data, "listen": ()}
+
+
+def fleet_member(params: BusParams, connect: tuple[str, ...]) -> BusParams:
+    """``params`` as a client of the router(s) at ``connect`` (``cell run --connect``)."""
+    fields = params.model_dump(exclude={"listen", "connect", "mode"})
+    return BusParams(**fields, mode="client", connect=connect)
 
 
 def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | None:
@@ -174,9 +206,16 @@ class CellBus:
         try:
             self._session = zenoh.open(self._config)
         except Exception as exc:
+            where = self.params.listen if self.params.mode == "peer" else self.params.connect
+            raise DriverError("bus", f"Zenoh session did not open on {list(where)}: {exc}") from None
+        if self._prefix_taken():
+            self._session.close()
+            self._session = None
             raise DriverError(
-                "bus", f"Zenoh session did not open on {list(self.params.listen)}: {exc}"
-            ) from None
+                "bus",
+                f"another live cell already holds {self.prefix} on this bus (give each cell its own "
+                "cell_id; a crashed one's token lasts bus.lease_ms)",
+            )
         for key in ("state", "event", "metrics", "detections", "camera/rgb"):
             self._publishers[key] = self._session.declare_publisher(f"{self.prefix}/{key}")
         for name in command_names():
@@ -194,6 +233,11 @@ class CellBus:
         while time.monotonic() < deadline and not self._publishers["state"].matching_status.matching:
             await asyncio.sleep(0.02)
         log.info("%s: bus open under %s", self.cell_id, self.prefix)
+
+    def _prefix_taken(self) -> bool:
+        """Whether a live session (a cell with the same id) already holds this prefix's token."""
+        replies = self._session.liveliness().get(f"{self.prefix}/alive", timeout=PREFIX_CHECK_S)
+        return any(reply.ok is not None for reply in replies)
 
     def _handoff(self, name: str) -> Callable[[Any], None]:
         loop, queue = self._loop, self._queries

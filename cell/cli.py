@@ -11,6 +11,7 @@ import argparse
 import asyncio
 import json
 import logging
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,11 +19,13 @@ from pathlib import Path
 import yaml
 
 from cell.allocator import keep_freed_memory
+from cell.bus import PEER_LISTEN, parse_endpoint
 from cell.checks import check_reach
 from cell.commands import (
     cmd_bench_bus,
     cmd_bench_cycle,
     cmd_bench_record,
+    cmd_bench_sweep,
     cmd_cmd,
     cmd_diagram,
     cmd_monitor,
@@ -31,7 +34,7 @@ from cell.commands import (
     cmd_run,
     cmd_scenario,
 )
-from cell.config import load_config
+from cell.config import CELL_ID, load_config
 from cell.executive.commands import command_names
 from cell.lab.sim_tools import (
     cmd_bench_motion,
@@ -91,6 +94,25 @@ def cmd_train(args: argparse.Namespace) -> int:
         f"heuristic {card['test_top_ranked_precision']['heuristic']:.3f}; card and curves beside it"
     )
     return 0
+
+
+def cell_id_arg(value: str) -> str:
+    if not re.fullmatch(CELL_ID, value):
+        raise argparse.ArgumentTypeError(f"{value!r}: letters, digits, '_' and '-' only")
+    return value
+
+
+def endpoint_arg(value: str) -> str:
+    try:
+        return parse_endpoint(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from cell.router import run_router
+
+    return run_router(args.listen or list(PEER_LISTEN), args.zenoh_config, args.duration)
 
 
 def _robot_configs(parser: argparse.ArgumentParser) -> None:
@@ -167,7 +189,24 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--record", action="store_true", help="write runs/<session>/session.rrd for Rerun (pickcell[record])"
     )
+    run.add_argument("--cell-id", type=cell_id_arg, default=None, help="run as this cell (config's cell_id)")
+    run.add_argument(
+        "--connect",
+        dest="router",
+        type=endpoint_arg,
+        action="append",
+        default=None,
+        help="join a fleet: a Zenoh client of this router, listening on nothing (docs/scale.md)",
+    )
     run.set_defaults(func=cmd_run)
+
+    router = sub.add_parser("router", help="a Zenoh router for a fleet of cells (loopback by default)")
+    router.add_argument(
+        "--listen", type=endpoint_arg, action="append", default=None, help="default tcp/127.0.0.1:7447"
+    )
+    router.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    router.add_argument("--zenoh-config", default=None, help="Zenoh JSON5 file: credentials, TLS")
+    router.set_defaults(func=cmd_router)
 
     cycle = bench.add_parser("cycle", help="picks per hour, cycle time, arm wait: concurrent vs sequential")
     _robot_configs(cycle)
@@ -187,6 +226,17 @@ def build_parser() -> argparse.ArgumentParser:
     bench_rec.add_argument("--seed", type=int, default=100)
     bench_rec.add_argument("--json", action="store_true", help="one JSON line")
     bench_rec.set_defaults(func=cmd_bench_record)
+
+    bench_sweep = bench.add_parser("sweep", help="scenes per hour: the local engine and Ray, 1 and 2 workers")
+    bench_sweep.add_argument("suite", type=Path, nargs="?", default=Path("configs/scenarios/clutter8.yaml"))
+    bench_sweep.add_argument("--robot", default="ur5")
+    bench_sweep.add_argument("--scenes", type=int, default=8, help="the suite's first N seeds, every leg")
+    bench_sweep.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    bench_sweep.add_argument(
+        "--ray-address", default=None, help="a running cluster (default: a loopback-only one per leg)"
+    )
+    bench_sweep.add_argument("--json", action="store_true", help="one JSON line")
+    bench_sweep.set_defaults(func=cmd_bench_sweep)
 
     mon = sub.add_parser("monitor", help="live view of every cell found over Zenoh")
     mon.add_argument("--connect", action="append", default=None, help="endpoint, e.g. tcp/127.0.0.1:7447")
@@ -298,7 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the scenes run (ray: pickcell[ray])",
     )
     scenario.add_argument(
-        "--address", default=None, help="--engine ray: a running cluster's HOST:PORT (default: a local one)"
+        "--address",
+        default=None,
+        help="--engine ray: a running cluster's HOST:PORT (default: a loopback-only one for the run)",
     )
     scenario.add_argument(
         "--resume",
@@ -328,6 +380,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # to run itself again (a Ray namespace)
     if getattr(args, "connect", "unset") is None:
         args.connect = ["tcp/127.0.0.1:7447"]
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]

@@ -9,6 +9,7 @@ import argparse
 import asyncio
 import dataclasses
 import json
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,7 +30,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from cell.progress import RunView
     from cell.run import run_session
 
-    config = _with_overrides(load_config(args.config), args)
+    config = _with_overrides(load_config(args.config), args).as_fleet_member(
+        args.cell_id, tuple(args.router) if args.router else None
+    )
     check_reach(config)
     for warning in config.warnings():
         print(f"warning: {warning}", file=sys.stderr)
@@ -90,6 +93,18 @@ def cmd_bench_record(args: argparse.Namespace) -> int:
     from cell.bench_record import bench_record
 
     result = bench_record(args.config, args.scenes, args.objects, args.repeats, args.seed)
+    print(json.dumps(result) if args.json else json.dumps(result, indent=2))
+    return 0
+
+
+def cmd_bench_sweep(args: argparse.Namespace) -> int:
+    from cell.lab.bench_sweep import sweep
+
+    def on_leg(leg: dict[str, Any]) -> None:
+        rate = f"{leg['wall_s']:.1f} s, {leg['scenes_per_hour']:.0f} scenes/h"
+        print(f"{leg['engine']:<5} x{leg['workers']}: {rate}", file=sys.stderr)
+
+    result = sweep(args.suite, args.robot, args.scenes, args.workers, args.ray_address, on_leg)
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
 
@@ -196,6 +211,10 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     engine: SceneEngine = LocalEngine(workers)
     if args.engine == "ray":
         require_ray()  # before any scene starts
+        if args.address is None and shutil.which("unshare") is not None:
+            return _in_a_loopback_ray_cluster(args, workers)
+        if args.address is None:
+            print("warning: no unshare here: the local Ray cluster binds beyond loopback", file=sys.stderr)
         engine = RayEngine(args.address, workers)
     report = run_suite(
         suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record, engine, args.resume
@@ -217,6 +236,19 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         width = None if sys.stdout.isatty() else 170  # a file or pipe: room for every column
         print_report(report, Console(file=sys.stdout, highlight=False, width=width))
     return 0
+
+
+def _in_a_loopback_ray_cluster(args: argparse.Namespace, workers: int) -> int:
+    """This ``cell scenario`` again, joined to a Ray head of ``workers`` CPUs that a network
+    namespace with only loopback holds (Ray itself binds every interface): nothing of the cluster
+    is reachable from outside this machine, and it is gone when the run ends."""
+    import shlex
+    import subprocess
+
+    from cell.lab.ray_loopback import RAY_PORT, in_loopback_namespace
+
+    again = [sys.executable, "-m", "cell.cli", *args.argv, "--address", f"127.0.0.1:{RAY_PORT}"]
+    return subprocess.run(in_loopback_namespace(shlex.join(again), num_cpus=workers), check=False).returncode
 
 
 def _report_scenario_run(folder: Path, as_json: bool, html: bool) -> int:

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, Field
 
-from cell.bus import BusParams, exposure_warning
+from cell.bus import BusParams, exposure_warning, fleet_member
 from cell.checks import check_camera_view
 from cell.controller_params import ControllerParams
 from cell.faults import FaultSpec
@@ -30,6 +30,7 @@ from motion.plan import PlanParams
 from motion.robots import robot_spec
 from perception.pipeline import PerceptionParams
 
+CELL_ID = r"^[A-Za-z0-9_\-]+$"  # a Zenoh key chunk and a folder name
 DRIVER_KINDS: tuple[str, ...] = ("world", "camera", "arm", "gripper")
 REQUIRED_KINDS: tuple[str, ...] = ("camera",)
 
@@ -37,7 +38,7 @@ REQUIRED_KINDS: tuple[str, ...] = ("camera",)
 class CellConfigFile(StrictParams):
     """The top level of a cell config; driver sections are validated by their drivers."""
 
-    cell_id: str = Field(pattern=r"^[A-Za-z0-9_\-]+$", description="used in Zenoh keys and run folders")
+    cell_id: str = Field(pattern=CELL_ID, description="used in Zenoh keys and run folders")
     seed: int = Field(0, description="default seed for scenes and camera noise")
     world: dict[str, Any] | None = None
     camera: dict[str, Any]
@@ -96,6 +97,11 @@ class CellConfig:
         sections = dict(self.drivers)
         sections["world"] = DriverSection(world.driver, world.params.model_copy(update=update))
         return dataclasses.replace(self, drivers=sections)
+
+    def as_fleet_member(self, cell_id: str | None, router: tuple[str, ...] | None) -> CellConfig:
+        """A copy named ``cell_id`` and, with ``router``, a Zenoh client of it (listening on nothing)."""
+        config = self if cell_id is None else dataclasses.replace(self, cell_id=cell_id)
+        return config if not router else dataclasses.replace(config, bus=fleet_member(config.bus, router))
 
     def warnings(self) -> list[str]:
         """What is valid but unsafe (``cell check`` and ``cell run`` print it)."""

@@ -30,7 +30,7 @@ from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
 from cell.recording import SessionRecorder, check_recordable, require_rerun
-from cell.session import SessionReport, new_session, report
+from cell.session import DETECTIONS, SessionReport, new_session, report
 from cell.signals import SignalLatch
 
 
@@ -207,7 +207,7 @@ def run_session(
         folder, journal = new_session(config, root)
         events = EventStream()
         events.subscribe(journal_subscriber(journal))
-        events.subscribe(DetectionImages(folder / "detections").on_event)
+        events.subscribe(DetectionImages(folder / DETECTIONS).on_event)
         recorder = (
             SessionRecorder(folder, config.layout, drivers, config.perception, config.motion)
             if record

@@ -19,6 +19,7 @@ from core.errors import ConfigError
 
 JOURNAL = "journal.jsonl"
 SUMMARY = "summary.json"
+DETECTIONS = "detections"  # the annotated frame of every attempt (cell.detection_images)
 
 
 def new_session(config: CellConfig, root: Path = Path("runs")) -> tuple[Path, Journal]:
@@ -29,7 +30,7 @@ def new_session(config: CellConfig, root: Path = Path("runs")) -> tuple[Path, Jo
     while folder.exists():
         n += 1
         folder = root / f"{config.cell_id}-{stamp}-{n}"
-    (folder / "detections").mkdir(parents=True)
+    (folder / DETECTIONS).mkdir(parents=True)
     (folder / "config.yaml").write_text(yaml.safe_dump(config.resolved(), sort_keys=False), encoding="utf-8")
     journal = Journal(folder / JOURNAL)
     journal.write("session_start", cell_id=config.cell_id, config=str(config.path), folder=str(folder))

@@ -10,9 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from cell.detection_images import attempt_image
 from cell.html_page import cell, esc, figure_uri, image_uri, img, num, page, series_figure, table
 from cell.metrics import compute_metrics
-from cell.session import read_session_journal, session_ending
+from cell.session import DETECTIONS, read_session_journal, session_ending
 
 SESSION_PAGE = "session.html"
 METRIC_ROWS: tuple[tuple[str, str, float, str, int], ...] = (
@@ -35,13 +36,6 @@ METRIC_ROWS: tuple[tuple[str, str, float, str, int], ...] = (
     ("arm_wait_s_mean", "arm wait mean [s]", 1.0, "", 3),
     ("arm_wait_s_total", "arm wait total [s]", 1.0, "", 2),
 )
-
-
-def attempt_image(folder: Path, record: dict[str, Any]) -> Path:
-    """The annotated detection image of a journaled attempt (cell.detection_images)."""
-    return (
-        folder / "detections" / f"scene{record.get('scene', 0):03d}_attempt{record.get('index', 0):03d}.jpg"
-    )
 
 
 def _action(record: dict[str, Any]) -> str:
@@ -124,6 +118,7 @@ def _attempts_table(folder: Path, attempts: list[dict[str, Any]]) -> str:
         grasp = a.get("grasp") or {}
         kind = f"{grasp.get('kind', '')} score {grasp.get('score', 0):.2f}" if grasp else "-"
         label = f"scene {a.get('scene', 0)} attempt {a.get('index', 0)}"
+        frame = attempt_image(folder / DETECTIONS, a.get("scene", 0), a.get("index", 0))
         rows.append(
             [
                 cell(a.get("scene", 0)),
@@ -135,7 +130,7 @@ def _attempts_table(folder: Path, attempts: list[dict[str, Any]]) -> str:
                 num(a.get("cycle_s")),
                 num(a.get("perception_ms"), 1),
                 num(a.get("wait_s"), 3),
-                f"<td>{img(image_uri(attempt_image(folder, a)), label, 'frame')}</td>",
+                f"<td>{img(image_uri(frame), label, 'frame')}</td>",
             ]
         )
         classes.append("ok" if a.get("success") else "failed")

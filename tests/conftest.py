@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import socket
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +14,13 @@ from cell.hardware import CellDrivers, build_drivers
 
 REPO = Path(__file__).resolve().parents[1]
 UR5_SIM = REPO / "configs" / "ur5_sim.yaml"
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 just now (the OS's pick)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
 
 
 @pytest.fixture(scope="session")

@@ -87,7 +87,8 @@ def run_suite(
         if on_scene is not None:
             on_scene(result, len(results), len(jobs))
 
-    (engine or LocalEngine(workers)).run(todo, on_row)
+    engine = engine or LocalEngine(workers)
+    engine.run(todo, on_row)
     report: dict[str, Any] = {
         "suite": suite.name,
         "suite_file": str(suite.path),
@@ -96,7 +97,7 @@ def run_suite(
         "seeds": list(seeds),
         "scorer": scorer or "config",
         "workers": workers,
-        "engine": (engine or LocalEngine(workers)).name,
+        "engine": engine.name,
         "resumed_scenes": len(done),
         "wall_s": round(time.perf_counter() - started, 1),
         "folder": str(out),

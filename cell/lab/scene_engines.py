@@ -48,8 +48,16 @@ class LocalEngine:
 
 
 RAY_HINT = "the Ray engine needs Ray, an optional extra: pip install 'pickcell[ray]'"
-BATCH_SCENES = 2  # scenes per Ray task: a few tasks per worker, not one per tiny job (Ray's advice)
+MAX_BATCH_SCENES = 8  # scenes per Ray task at most: a task is not one tiny job (Ray's advice) ...
+TASKS_PER_CPU = 4  # ... and each CPU still gets a few, so the run's tail stays short
 TASK_RETRIES = 3  # a task whose worker process died runs again (its scenes' torn folders removed)
+
+
+def batch_size(scenes: int, cpus: int) -> int:
+    """Scenes per Ray task: about :data:`TASKS_PER_CPU` tasks per CPU, 1 to :data:`MAX_BATCH_SCENES`
+    scenes each (a clutter8 scene is tens of seconds: batching amortises Ray's per-task cost over
+    long runs, and one scene per task balances short ones best)."""
+    return max(1, min(MAX_BATCH_SCENES, scenes // (TASKS_PER_CPU * max(1, cpus))))
 
 
 def run_scene_batch(jobs: list[SceneJob]) -> list[Row]:
@@ -60,11 +68,13 @@ def run_scene_batch(jobs: list[SceneJob]) -> list[Row]:
 
 
 class RayEngine:
-    """Scenes as Ray tasks in batches of :data:`BATCH_SCENES`, at most two tasks per CPU in
-    flight, collected with ``ray.wait`` as they finish. ``address`` joins a running cluster
-    (``HOST:PORT``); without it a local one is started bound to 127.0.0.1, dashboard off, and shut
-    down after the run. Workers write into the run folder, so on a cluster it must be on storage
-    every node mounts at the same path."""
+    """Scenes as Ray tasks in batches (:func:`batch_size`), at most two tasks per CPU in flight,
+    collected with ``ray.wait`` as they finish. ``address`` joins a running cluster
+    (``HOST:PORT``); without it a local one is started (node address 127.0.0.1, dashboard off) and
+    shut down after the run: ``cell scenario`` uses that only where it cannot hold the cluster in
+    a loopback-only namespace (:mod:`cell.lab.ray_loopback`), since Ray binds every interface.
+    Workers write into the run folder, so on a cluster it must be on storage every node mounts at
+    the same path."""
 
     name = "ray"
 
@@ -88,8 +98,10 @@ class RayEngine:
             ray.init(address=self.address, log_to_driver=False)
         try:
             task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(run_scene_batch)
-            batches = [list(jobs[i : i + BATCH_SCENES]) for i in range(0, len(jobs), BATCH_SCENES)]
-            in_flight_max = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
+            cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+            size = batch_size(len(jobs), cpus)
+            batches = [list(jobs[i : i + size]) for i in range(0, len(jobs), size)]
+            in_flight_max = 2 * cpus
             pending: list[Any] = []
             while batches or pending:
                 while batches and len(pending) < in_flight_max:

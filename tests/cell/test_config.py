@@ -137,3 +137,38 @@ def test_cli_check_bad_key_exits_nonzero_with_one_line(
         "(allowed: calibration_error, far_m, height, horizontal_fov_deg, near_m, noise, pose, seed, width)"
     ]
     assert "Traceback" not in err
+
+
+def test_a_fleet_client_listens_on_nothing_and_needs_its_router(tmp_path: Path) -> None:
+    client = load_config(
+        write_variant(tmp_path, {"bus": {"mode": "client", "connect": ["tcp/127.0.0.1:7447"]}})
+    )
+    assert client.bus.listen == () and client.bus.connect == ("tcp/127.0.0.1:7447",)
+    for bus, reason in (
+        (
+            {"mode": "client", "connect": ["tcp/127.0.0.1:7447"], "listen": ["tcp/127.0.0.1:7448"]},
+            "listens on nothing",
+        ),
+        ({"mode": "client"}, "needs bus.connect"),
+    ):
+        with pytest.raises(ConfigError) as info:
+            load_config(write_variant(tmp_path, {"bus": bus}))
+        assert info.value.key == "bus" and reason in str(info.value)
+
+
+def test_run_as_a_fleet_member_renames_the_cell_and_makes_it_a_client() -> None:
+    member = load_config(UR5_SIM).as_fleet_member("cell-7", ("tcp/127.0.0.1:7447",))
+    assert member.cell_id == "cell-7"
+    assert (member.bus.mode, member.bus.listen, member.bus.connect) == ("client", (), ("tcp/127.0.0.1:7447",))
+    assert member.bus.metrics_period_s == load_config(UR5_SIM).bus.metrics_period_s
+
+
+@pytest.mark.parametrize(
+    "args", [["--cell-id", "cell 7"], ["--connect", "127.0.0.1:7447"], ["--cell-id", "a/b"]]
+)
+def test_a_bad_fleet_flag_is_one_usage_line(args: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["run", str(UR5_SIM), *args])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "error: argument" in err and "Traceback" not in err

@@ -32,7 +32,7 @@ from cell.recording import RECORDING
 from cell.recording_log import ENTITY, SIM_TIMELINE
 from cell.run import SessionResult, run_session
 from perception.types import Reject
-from tests.conftest import REPO
+from tests.conftest import REPO, free_port
 
 REASONS = {reason.value for reason in Reject}  # a rejected candidate's label starts with its reason
 SEED, OBJECTS = 3, 3  # a scene the UR5 clears in a few attempts (tests/cell/test_sim_session.py)
@@ -187,12 +187,6 @@ def test_record_without_rerun_says_how_to_install_it(
     assert code == 2
     assert err == ["error: recording needs Rerun, an optional extra: pip install 'pickcell[record]'"]
     assert not (tmp_path / "runs").exists()  # nothing started
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def test_replay_web_serves_the_viewer_on_loopback(recorded: Recorded) -> None:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import random
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -25,7 +24,7 @@ import pytest
 
 from cell.journal import read_journal
 from cell.monitor import open_session
-from tests.conftest import UR5_SIM
+from tests.conftest import UR5_SIM, free_port
 
 RUNS = 20
 CONTROL_PERIOD_S = 1 / 120  # motion.control_dt_s of the UR5 cell
@@ -52,12 +51,6 @@ def config_for(tmp: Path, port: int) -> Path:
     path = tmp / f"cell-{port}.yaml"
     path.write_text(text)
     return path
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def start(tmp: Path, port: int) -> subprocess.Popen[bytes]:

@@ -3,8 +3,8 @@ engine, and a worker killed mid-run costs a retry, not a scene.
 
 Ray 2.61 binds its GCS and raylet to every interface and its runtime-env agent to the address it
 detects, whatever ``--node-ip-address`` says; so each cluster here runs in a network namespace of
-its own that has nothing but loopback (``unshare --net``): this machine's own address is never
-used, and nothing of the cluster is reachable from outside it.
+its own that has nothing but loopback (:mod:`cell.lab.ray_loopback`): this machine's own address
+is never used, and nothing of the cluster is reachable from outside it.
 """
 
 from __future__ import annotations
@@ -18,24 +18,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from cell.lab.ray_loopback import RAY_PORT, in_loopback_namespace
 from tests.conftest import REPO
+from tests.scenarios.rates import rates
 
 BIN = Path(sys.executable).parent
-RAY_PORT = 26379  # inside the namespace: nothing else listens there
-RAY_START = (
-    f"{BIN / 'ray'} start --head --node-ip-address=127.0.0.1 --port={RAY_PORT} --include-dashboard=false "
-    "--num-cpus=2 --disable-usage-stats --object-store-memory=268435456"
-)
-
-
-def in_loopback_namespace(command: str) -> list[str]:
-    """``command`` in a fresh network namespace with only loopback up, a Ray head started first
-    and stopped after."""
-    script = (
-        "set -e; ip link set lo up; export RAY_USAGE_STATS_ENABLED=0; "
-        f"{RAY_START} >/dev/null; trap '{BIN / 'ray'} stop --force >/dev/null 2>&1' EXIT; {command}"
-    )
-    return ["unshare", "--net", "--map-root-user", "sh", "-c", script]
 
 
 def scenario(suite: str, scenes: int, out: Path, *extra: str) -> str:
@@ -55,32 +42,18 @@ def last_json(stdout: str) -> dict[str, Any]:
     return dict(json.loads(stdout.strip().splitlines()[-1]))
 
 
-def rates(report: dict[str, Any]) -> dict[str, Any]:
-    row = report["robots"]["ur5"]
-    keys = (
-        "success_rate",
-        "completion_rate",
-        "declutter_rate",
-        "action_efficiency",
-        "failure_kinds",
-        "scenes",
-    )
-    scenes = [{k: v for k, v in s.items() if k != "session"} for s in row["scenes_detail"]]
-    return {**{k: row[k] for k in keys}, "scenes_detail": scenes}
-
-
 def test_ray_and_the_local_engine_give_the_same_report(tmp_path: Path) -> None:
+    """Without ``--address`` the run holds its own cluster in a loopback-only namespace."""
     ray = subprocess.run(
-        in_loopback_namespace(
-            scenario(
-                "clutter8.yaml", 6, tmp_path / "ray", "--engine", "ray", "--address", f"127.0.0.1:{RAY_PORT}"
-            )
-        ),
+        shlex.split(scenario("clutter8.yaml", 6, tmp_path / "ray", "--engine", "ray", "--workers", "2")),
         capture_output=True,
         text=True,
         timeout=600,
         check=True,
     )
+    assert "RAY_HEAD_START_S" in ray.stderr  # the head started inside the namespace
+    left = subprocess.run(["pgrep", "-f", "raylet|gcs_server"], capture_output=True, text=True)
+    assert left.stdout == ""  # and it is gone with the run
     local = subprocess.run(
         shlex.split(scenario("clutter8.yaml", 6, tmp_path / "local", "--workers", "2")),
         capture_output=True,

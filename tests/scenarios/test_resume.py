@@ -9,7 +9,6 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -18,16 +17,10 @@ from cell.lab.scenario_runner import run_suite
 from cell.lab.scenario_suite import load_suite
 from core.errors import ConfigError
 from tests.conftest import REPO
+from tests.scenarios.rates import rates
 
 SUITE = REPO / "configs" / "scenarios" / "single.yaml"
 SCENES = 5
-RATES = ("success_rate", "completion_rate", "declutter_rate", "action_efficiency", "failure_kinds", "scenes")
-
-
-def rates(report: dict[str, Any]) -> dict[str, Any]:
-    row = report["robots"]["ur5"]
-    outcomes = [{k: v for k, v in s.items() if k != "session"} for s in row["scenes_detail"]]
-    return {**{k: row[k] for k in RATES}, "scenes_detail": outcomes}
 
 
 def test_a_killed_run_resumes_to_the_report_of_an_uninterrupted_one(tmp_path: Path) -> None:
