@@ -12,6 +12,7 @@ from __future__ import annotations
 import statistics
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,28 +20,35 @@ from cell.config import load_config
 from cell.recording import RECORDING, require_rerun
 
 
-def _scene_walls(
-    config_path: Path, seeds: list[int], objects: int, record: bool
-) -> tuple[list[float], list[int], int]:
-    """Wall time [s] and attempts of each seeded one-scene session, and recording bytes in all."""
+@dataclass
+class SceneRuns:
+    """One pass over the seeds: each scene's wall time [s], attempts and recorder CPU [s]."""
+
+    walls: list[float] = field(default_factory=list)
+    attempts: list[int] = field(default_factory=list)
+    recorder_cpu: list[float] = field(default_factory=list)
+    size: int = 0  # the recordings' bytes in all
+
+
+def _scene_walls(config_path: Path, seeds: list[int], objects: int, record: bool) -> SceneRuns:
+    """Run each seeded one-scene session once, unrecorded or recorded."""
     from cell.lab.scenario import sim_stage
     from cell.run import run_session
 
     config = load_config(config_path)
-    walls: list[float] = []
-    attempts: list[int] = []
-    size = 0
+    runs = SceneRuns()
     with tempfile.TemporaryDirectory() as root:
         for seed in seeds:
             started = time.perf_counter()
             result = run_session(
                 config, 1, seed, None, Path(root), objects=objects, stage=sim_stage, record=record
             )
-            walls.append(time.perf_counter() - started)
-            attempts.append(result.metrics.attempts)
+            runs.walls.append(time.perf_counter() - started)
+            runs.attempts.append(result.metrics.attempts)
             if record:
-                size += (result.folder / RECORDING).stat().st_size
-    return walls, attempts, size
+                runs.size += (result.folder / RECORDING).stat().st_size
+                runs.recorder_cpu.append(result.recorder_cpu_s or 0.0)
+    return runs
 
 
 def bench_record(config_path: Path, scenes: int, objects: int, repeats: int, seed: int) -> dict[str, Any]:
@@ -55,15 +63,17 @@ def bench_record(config_path: Path, scenes: int, objects: int, repeats: int, see
     recorded: list[float] = []
     plain_attempts: list[int] = []
     recorded_attempts: list[int] = []
+    recorder_cpu: list[float] = []
     size = 0
     _scene_walls(config_path, seeds[:1], objects, record=True)  # warm-up: imports, CNN weights, caches
     for repeat in range(repeats):
         order = (False, True) if repeat % 2 == 0 else (True, False)
         for record in order:
-            walls, n, nbytes = _scene_walls(config_path, seeds, objects, record)
-            (recorded if record else plain).extend(walls)
-            (recorded_attempts if record else plain_attempts).extend(n)
-            size += nbytes
+            runs = _scene_walls(config_path, seeds, objects, record)
+            (recorded if record else plain).extend(runs.walls)
+            (recorded_attempts if record else plain_attempts).extend(runs.attempts)
+            recorder_cpu.extend(runs.recorder_cpu)
+            size += runs.size
     attempts = sum(recorded_attempts)
     # Each recorded scene against the same scene unrecorded in the same repeat: the pairs' ratios.
     ratios = [r / p for p, r in zip(plain, recorded, strict=True)]
@@ -80,6 +90,12 @@ def bench_record(config_path: Path, scenes: int, objects: int, repeats: int, see
         "overhead_median_of_pairs": round(statistics.median(ratios) - 1.0, 4),
         "overhead_of_totals": round(sum(recorded) / sum(plain) - 1.0, 4),
         "pair_ratios": [round(x, 3) for x in ratios],
+        # The recorder thread's own CPU against the recorded scene's wall time: a low-noise view of
+        # the cost (Rerun's own writer threads not counted; what the GIL makes the controller wait
+        # for, not measured).
+        "recorder_thread_cpu_share_median": round(
+            statistics.median(c / w for c, w in zip(recorder_cpu, recorded, strict=True)), 4
+        ),
         # The same decisions either way make the same attempts (tests/cell/test_recording.py).
         "pair_attempts": [[p, r] for p, r in zip(plain_attempts, recorded_attempts, strict=True)],
         "recording_bytes_per_attempt": round(size / attempts) if attempts else None,

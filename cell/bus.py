@@ -7,7 +7,7 @@ version and timestamps (docs/zenoh.md):
   second while running, ``detections`` (ranked grasps of the last frame);
 - queryables ``cmd/{start,pause,resume,stop,estop}`` replying ``{accepted, reason, state}``, and
   ``status`` replying the current state and metrics;
-- liveliness token ``alive``.
+- liveliness tokens ``alive`` (monitors watch it) and ``owner/<session id>`` (the prefix's claim).
 
 A cell is a peer that listens (the default: one cell, monitors connect to it) or, in a fleet, a
 client of a Zenoh router that listens on nothing (``mode: client``, ``connect: [ROUTER]``;
@@ -107,15 +107,16 @@ class BusParams(StrictParams):
 
 def fleet_member(params: BusParams, connect: tuple[str, ...]) -> BusParams:
     """``params`` as a client of the router(s) at ``connect`` (``cell run --connect``)."""
-    fields = params.model_dump(exclude={"listen", "connect", "mode"})
-    return BusParams(**fields, mode="client", connect=connect)
+    fields = params.model_dump(exclude={"listen", "connect", "mode", "enabled"})
+    return BusParams(**fields, enabled=True, mode="client", connect=connect)
 
 
 def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | None:
     """A warning when the bus listens beyond loopback with nobody to authenticate commands."""
     if not params.enabled:
         return None
-    exposed = [e for e in params.listen if e.startswith(("tcp/", "udp/", "tls/", "quic/", "ws/"))]
+    endpoints = params.listen if params.mode == "peer" else params.connect
+    exposed = [e for e in endpoints if e.startswith(("tcp/", "udp/", "tls/", "quic/", "ws/"))]
     exposed = [e for e in exposed if not any(f"/{h}:" in e for h in LOOPBACK_HOSTS)]
     if not exposed:
         return None
@@ -124,8 +125,9 @@ def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | N
             user = zenoh_config(params, base_dir).get_json("transport/auth/usrpwd/user")
             if user not in ("null", '""'):
                 return None
+    key = "bus.listen" if params.mode == "peer" else "bus.connect"
     return (
-        f"bus.listen {exposed} is reachable beyond this machine and nothing authenticates commands: "
+        f"{key} {exposed} is reachable beyond this machine and nothing authenticates commands: "
         "anyone on the network can stop or start the cell (bus.zenoh_config: docs/zenoh.md, Security)"
     )
 
@@ -208,7 +210,11 @@ class CellBus:
         except Exception as exc:
             where = self.params.listen if self.params.mode == "peer" else self.params.connect
             raise DriverError("bus", f"Zenoh session did not open on {list(where)}: {exc}") from None
-        if self._prefix_taken():
+        # Claim the prefix first, then look for other claims: of two cells started at once with
+        # one id, the later to look sees the other (both may refuse; neither runs beside the other).
+        owner = self._session.liveliness().declare_token(f"{self.prefix}/owner/{self._session.zid()}")
+        if await asyncio.to_thread(self._other_owners):
+            owner.undeclare()
             self._session.close()
             self._session = None
             raise DriverError(
@@ -216,6 +222,7 @@ class CellBus:
                 f"another live cell already holds {self.prefix} on this bus (give each cell its own "
                 "cell_id; a crashed one's token lasts bus.lease_ms)",
             )
+        self._declared.append(owner)
         for key in ("state", "event", "metrics", "detections", "camera/rgb"):
             self._publishers[key] = self._session.declare_publisher(f"{self.prefix}/{key}")
         for name in command_names():
@@ -234,10 +241,12 @@ class CellBus:
             await asyncio.sleep(0.02)
         log.info("%s: bus open under %s", self.cell_id, self.prefix)
 
-    def _prefix_taken(self) -> bool:
-        """Whether a live session (a cell with the same id) already holds this prefix's token."""
-        replies = self._session.liveliness().get(f"{self.prefix}/alive", timeout=PREFIX_CHECK_S)
-        return any(reply.ok is not None for reply in replies)
+    def _other_owners(self) -> list[str]:
+        """Other live sessions that claim this prefix (cells with the same id)."""
+        own = f"{self.prefix}/owner/{self._session.zid()}"
+        replies = self._session.liveliness().get(f"{self.prefix}/owner/*", timeout=PREFIX_CHECK_S)
+        keys = [str(reply.ok.key_expr) for reply in replies if reply.ok is not None]
+        return [key for key in keys if key != own]
 
     def _handoff(self, name: str) -> Callable[[Any], None]:
         loop, queue = self._loop, self._queries

@@ -102,6 +102,12 @@ def cell_id_arg(value: str) -> str:
     return value
 
 
+def positive_int(value: str) -> int:
+    if not value.isdigit() or int(value) < 1:
+        raise argparse.ArgumentTypeError(f"{value!r}: a whole number, 1 or more")
+    return int(value)
+
+
 def endpoint_arg(value: str) -> str:
     try:
         return parse_endpoint(value)
@@ -231,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_sweep.add_argument("suite", type=Path, nargs="?", default=Path("configs/scenarios/clutter8.yaml"))
     bench_sweep.add_argument("--robot", default="ur5")
     bench_sweep.add_argument("--scenes", type=int, default=8, help="the suite's first N seeds, every leg")
-    bench_sweep.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    bench_sweep.add_argument("--workers", type=positive_int, nargs="+", default=[1, 2])
     bench_sweep.add_argument(
         "--ray-address", default=None, help="a running cluster (default: a loopback-only one per leg)"
     )

@@ -9,7 +9,6 @@ import argparse
 import asyncio
 import dataclasses
 import json
-import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -211,11 +210,9 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     engine: SceneEngine = LocalEngine(workers)
     if args.engine == "ray":
         require_ray()  # before any scene starts
-        if args.address is None and shutil.which("unshare") is not None:
-            return _in_a_loopback_ray_cluster(args, workers)
         if args.address is None:
-            print("warning: no unshare here: the local Ray cluster binds beyond loopback", file=sys.stderr)
-        engine = RayEngine(args.address, workers)
+            return _in_a_loopback_ray_cluster(args, workers)
+        engine = RayEngine(args.address, args.workers)
     report = run_suite(
         suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record, engine, args.resume
     )
@@ -239,16 +236,20 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 
 
 def _in_a_loopback_ray_cluster(args: argparse.Namespace, workers: int) -> int:
-    """This ``cell scenario`` again, joined to a Ray head of ``workers`` CPUs that a network
-    namespace with only loopback holds (Ray itself binds every interface): nothing of the cluster
-    is reachable from outside this machine, and it is gone when the run ends."""
+    """This ``cell scenario`` again, joined to a Ray head of ``workers`` CPUs that network and
+    process namespaces with only loopback hold (Ray itself binds every interface): nothing of the
+    cluster is reachable from outside this machine, and it is gone when the run ends.
+
+    Raises:
+        CellError: No such namespace can be made here (the message says what to do instead).
+    """
     import shlex
-    import subprocess
 
-    from cell.lab.ray_loopback import RAY_PORT, in_loopback_namespace
+    from cell.lab.ray_loopback import RAY_PORT, check_namespace, run_in_loopback_namespace
 
+    check_namespace()
     again = [sys.executable, "-m", "cell.cli", *args.argv, "--address", f"127.0.0.1:{RAY_PORT}"]
-    return subprocess.run(in_loopback_namespace(shlex.join(again), num_cpus=workers), check=False).returncode
+    return run_in_loopback_namespace(shlex.join(again), workers)
 
 
 def _report_scenario_run(folder: Path, as_json: bool, html: bool) -> int:

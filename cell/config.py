@@ -99,7 +99,16 @@ class CellConfig:
         return dataclasses.replace(self, drivers=sections)
 
     def as_fleet_member(self, cell_id: str | None, router: tuple[str, ...] | None) -> CellConfig:
-        """A copy named ``cell_id`` and, with ``router``, a Zenoh client of it (listening on nothing)."""
+        """A copy named ``cell_id`` and, with ``router``, a Zenoh client of it (listening on nothing).
+
+        Raises:
+            ConfigError: The config fixes the bus's key prefix (``bus.prefix``), which a new id
+                would not change: two cells would answer the same commands.
+        """
+        if cell_id is not None and self.bus.prefix is not None:
+            raise ConfigError(
+                self.path, "bus.prefix", f"fixes the cell's keys, so --cell-id {cell_id} would not: drop one"
+            )
         config = self if cell_id is None else dataclasses.replace(self, cell_id=cell_id)
         return config if not router else dataclasses.replace(config, bus=fleet_member(config.bus, router))
 

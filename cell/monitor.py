@@ -194,13 +194,15 @@ def send_command(
     access control dropped the query: a denied command gets no reply at all)."""
     session = open_session(connect, zenoh_config)
     try:
-        querier = session.declare_querier(f"pickcell/{cell}/cmd/{name}", timeout=timeout_s)
+        key = f"pickcell/{cell}/cmd/{name}"
+        querier = session.declare_querier(key)
         # A fresh session learns where the cell's queryables are a moment after it opens (through a
         # router, one hop later): a query sent before would reach no one.
         deadline = time.monotonic() + timeout_s
         while not querier.matching_status.matching and time.monotonic() < deadline:
             time.sleep(0.01)
-        for reply in querier.get(payload="{}"):
+        querier.undeclare()
+        for reply in session.get(key, payload="{}", timeout=max(0.1, deadline - time.monotonic())):
             if reply.ok is not None:
                 return dict(json.loads(reply.ok.payload.to_bytes()))
         return None

@@ -14,6 +14,7 @@ import importlib.util
 import logging
 import queue
 import threading
+import time
 import uuid
 from pathlib import Path
 
@@ -78,6 +79,7 @@ class SessionRecorder:
         self._queue: queue.SimpleQueue[CellEvent | None] = queue.SimpleQueue()
         self._failed = False
         self.dropped_frames = 0
+        self.cpu_s = 0.0  # the writer thread's CPU time [s] (Rerun's own threads not included)
         hand = hand_model(kin.spec.gripper, perception, motion)
         sim = drivers.world is not None
 
@@ -140,11 +142,13 @@ class SessionRecorder:
         while (event := self._queue.get()) is not None:
             if self._failed:
                 continue
+            start = time.thread_time()
             try:
                 self._log.write(event)
             except Exception:
                 self._failed = True
                 log.exception("recording to %s failed; the session goes on unrecorded", self.path)
+            self.cpu_s += time.thread_time() - start
         if not self._failed:
             try:
                 self._log.flush()  # a session cut short: what was gathered since the last attempt

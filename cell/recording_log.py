@@ -71,6 +71,7 @@ SIM_TIMELINE = "sim_time"
 WALL_TIMELINE = "wall_time"
 ATTEMPT_TIMELINE = "attempt"
 JPEG_QUALITY = 85
+OUTLINE_TOLERANCE_PX = 1.0  # regions' outlines are simplified to within this of the pixel contour
 MAX_PATH_RATE_HZ = 20.0  # commanded paths are thinned to this many samples per second
 DEPTH_STRIDE = 2  # depth is recorded at every 2nd pixel each way: a quarter of the bytes to write
 METRICS = (  # the rolling metrics recorded as series (all of them are in the journal's recomputation)
@@ -83,6 +84,13 @@ METRICS = (  # the rolling metrics recorded as series (all of them are in the jo
     "arm_wait_s_mean",
 )
 GREEN, RED, AMBER, GREY = (40, 200, 60), (230, 50, 40), (250, 170, 30), (150, 150, 150)
+
+
+def outline(contour: npt.NDArray[np.int32]) -> npt.NDArray[np.int32]:
+    """A region's contour as a closed strip [px], within :data:`OUTLINE_TOLERANCE_PX` of it
+    (a pixel contour has a point per pixel of its edge: most say nothing a line would not)."""
+    simple = cv2.approxPolyDP(contour.reshape(-1, 1, 2), OUTLINE_TOLERANCE_PX, True).reshape(-1, 2)
+    return np.vstack([simple, simple[:1]])
 
 
 def rect_outlines(rects: list[GraspRect]) -> npt.NDArray[np.float32]:
@@ -123,6 +131,7 @@ class RecordingLog:
         self._texts: dict[str, Pending] = defaultdict(Pending)  # entity -> (text, level) rows
         self._joints = Pending()  # (n_joints,) rows
         self._paths = Pending()  # ((N, 3) strip, label, (N,) times [s]) rows
+        self._scalars: dict[str, Pending] = defaultdict(Pending)  # entity -> float rows (series)
         self._move_rows: int | None = None  # where the last move's rows start in ``_joints``
         stream.set_time(ATTEMPT_TIMELINE, sequence=0)  # before the first attempt
         self._log_cell()
@@ -208,6 +217,11 @@ class RecordingLog:
             if rows.times:
                 text, level = zip(*rows.take_values(), strict=True)
                 self._send(entity, rows, rr.TextLog.columns(text=list(text), level=list(level)))
+        for entity, rows in self._scalars.items():
+            if rows.times:
+                self._send(
+                    entity, rows, rr.Scalars.columns(scalars=np.array(rows.take_values(), dtype=float))
+                )
         if self._joints.times:
             self._send(
                 ENTITY["joints"],
@@ -280,7 +294,7 @@ class RecordingLog:
         self.stream.log(
             ENTITY["regions"],
             rr.LineStrips2D(
-                [np.vstack([r.contour, r.contour[:1]]) for r in detection.regions],
+                [outline(r.contour) for r in detection.regions],
                 colors=[AMBER],
                 labels=[f"region {r.label}: {r.height * 1000:.0f} mm" for r in detection.regions],
                 show_labels=False,  # on hover: a pile's labels would hide the frame
@@ -325,16 +339,14 @@ class RecordingLog:
         if r.rejected:  # every reason, perception's and the planner's (planner_*), with its count
             line += " [rejected: " + ", ".join(f"{k} {v}" for k, v in sorted(r.rejected.items())) + "]"
         level = rr.TextLogLevel.INFO if r.success else rr.TextLogLevel.WARN
-        self.stream.log(
-            ENTITY["attempts"], rr.TextLog(line + (f" - {r.detail}" if r.detail else ""), level=level)
-        )
+        self._text(ENTITY["attempts"], self._t, line + (f" - {r.detail}" if r.detail else ""), level)
         for name, value in (
             ("success", float(r.success)),
             ("cycle_s", r.cycle_s),
             ("perception_ms", r.perception_ms),
             ("wait_s", r.wait_s),
         ):
-            self.stream.log(f"{ENTITY['attempt']}/{name}", rr.Scalars(value))
+            self._scalar(f"{ENTITY['attempt']}/{name}", value)
         if r.grasp is not None:
             g = r.grasp
             T = grasp_frame(np.asarray(g["position_m"]), g["yaw_rad"], g.get("tilt_rad", 0.0))
@@ -392,7 +404,11 @@ class RecordingLog:
         for key in METRICS:
             value = metrics.get(key)
             if isinstance(value, int | float) and np.isfinite(value):
-                self.stream.log(f"{ENTITY['metrics']}/{key}", rr.Scalars(float(value)))
+                self._scalar(f"{ENTITY['metrics']}/{key}", float(value))
+
+    def _scalar(self, entity: str, value: float) -> None:
+        """One point of a series at the current time, sent with the others at the next flush."""
+        self._scalars[entity].add(self._t, self._attempts, value)
 
 
 @dataclass

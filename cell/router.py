@@ -26,13 +26,12 @@ CELL_KEYS = "pickcell/*"
 
 
 def router_config(listen: Sequence[str], zenoh_config: str | None = None) -> zenoh.Config:
-    """A router's Zenoh config: the optional JSON5 file (credentials, TLS), then the endpoints;
-    multicast scouting off (cells name their router)."""
+    """A router's Zenoh config: the optional JSON5 file (credentials, TLS, other routers to
+    connect to), then its listen endpoints; multicast scouting off (cells name their router)."""
     config = zenoh.Config.from_file(zenoh_config) if zenoh_config else zenoh.Config()
     config.insert_json5("mode", '"router"')
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    config.insert_json5("connect/endpoints", "[]")
     return config
 
 

@@ -77,6 +77,7 @@ class SessionResult:
     report: SessionReport
     how: Ending
     signal: str | None = None
+    recorder_cpu_s: float | None = None  # --record: the recorder's writer thread's CPU time [s]
 
     @property
     def metrics(self) -> SessionMetrics:
@@ -238,7 +239,8 @@ def run_session(
             finally:
                 if recorder is not None:
                     recorder.close()
-            result = SessionResult(folder, report(folder), how, signals.first)
+            cpu = recorder.cpu_s if recorder is not None else None
+            result = SessionResult(folder, report(folder), how, signals.first, cpu)
             if view is not None:
                 view.final(result.metrics)
     return result

@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from cell.lab.ray_loopback import STARTED
+from cell.lab.ray_loopback import STARTED, check_namespace
 from cell.lab.scene_engines import require_ray
 from core.errors import CellError
 
@@ -30,9 +30,10 @@ LEG_TIMEOUT_S = 3600.0
 
 
 def _scenario_argv(suite: Path, robot: str, scenes: int, workers: int, out: Path) -> list[str]:
-    cell = str(Path(sys.executable).parent / "cell")
     return [
-        cell,
+        sys.executable,
+        "-m",
+        "cell.cli",
         "scenario",
         str(suite),
         "--robot",
@@ -74,7 +75,7 @@ def run_leg(
         "engine": engine,
         "workers": workers,
         "wall_s": wall_s,
-        "scenes_per_hour": round(scenes * 3600.0 / wall_s, 1),
+        "scenes_per_hour": round(row["scenes"] * 3600.0 / wall_s, 1),
         "rates": {k: row[k] for k in RATES},
     }
     if start_s is not None:
@@ -90,8 +91,15 @@ def sweep(
     ray_address: str | None,
     on_leg: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """Every (engine, workers) leg, Ray's overhead per worker count and the speed-up by workers."""
+    """Every (engine, workers) leg, Ray's overhead per worker count and the speed-up by workers.
+
+    Raises:
+        CellError: Ray is not installed, or (without ``ray_address``) no loopback-only namespace
+            can hold its cluster here.
+    """
     require_ray()
+    if ray_address is None:
+        check_namespace()
     legs: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="pickcell-sweep-") as root:
         for engine in ("local", "ray"):
@@ -109,7 +117,7 @@ def sweep(
         "robot": robot,
         "scenes": scenes,
         "cpus": os.cpu_count(),
-        "ray_cluster": ray_address or "loopback namespace, started per leg",
+        "ray_cluster": ray_address or "loopback-only namespace, one per leg",
         "legs": [{k: v for k, v in leg.items() if k != "rates"} for leg in legs],
         "ray_overhead": {
             str(n): round(1.0 - by[("ray", n)]["scenes_per_hour"] / by[("local", n)]["scenes_per_hour"], 3)

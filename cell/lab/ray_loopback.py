@@ -14,31 +14,54 @@ from __future__ import annotations
 
 import shlex
 import shutil
+import signal
+import subprocess
 import sys
+import types
 from pathlib import Path
 
-from cell.lab.scene_engines import OBJECT_STORE_BYTES
 from core.errors import CellError
 
 RAY_PORT = 26379  # inside the namespace: nothing else listens there
+OBJECT_STORE_BYTES = 256 * 2**20  # rows are small: a local cluster needs little shared memory
 STARTED = "RAY_HEAD_START_S"  # the line the script prints with the head's start time [s]
 
 
+NAMESPACE = ("unshare", "--net", "--pid", "--fork", "--mount-proc", "--map-root-user", "--kill-child")
+# The namespace dies with whoever started it: setpriv gives unshare a parent-death signal, and
+# unshare's --kill-child takes the namespace's first process (and with it every other) along.
+ORPHAN_GUARD = ("setpriv", "--pdeathsig", "KILL")
+NO_NAMESPACE = (
+    "this machine cannot make a loopback-only network namespace ({why}), and Ray binds every "
+    "interface and authenticates nothing: join a cluster behind a firewall with --address HOST:PORT"
+)
+
+
 def ray_binary() -> Path:
-    """The ``ray`` command beside this interpreter."""
-    return Path(sys.executable).parent / "ray"
+    """The ``ray`` command: beside this interpreter (a virtual environment), else on the PATH."""
+    beside = Path(sys.executable).parent / "ray"
+    found = shutil.which("ray")
+    return beside if beside.exists() or found is None else Path(found)
+
+
+def check_namespace() -> None:
+    """Raises:
+    CellError: A loopback-only namespace cannot be made here (no unshare, setpriv or ip; user
+    namespaces forbidden, as AppArmor or a container's seccomp profile may do)."""
+    missing = [tool for tool in ("unshare", "setpriv", "ip") if shutil.which(tool) is None]
+    if missing:
+        raise CellError(NO_NAMESPACE.format(why=f"no {', '.join(missing)}"))
+    probe = subprocess.run([*NAMESPACE, "ip", "link", "set", "lo", "up"], capture_output=True, text=True)
+    if probe.returncode != 0:
+        reason = (probe.stderr.strip().splitlines() or [f"exit {probe.returncode}"])[-1]
+        raise CellError(NO_NAMESPACE.format(why=reason))
 
 
 def in_loopback_namespace(command: str, num_cpus: int = 2, port: int = RAY_PORT) -> list[str]:
-    """argv running ``command`` (a shell line) in a fresh network namespace with only loopback up,
-    a Ray head of ``num_cpus`` CPUs on ``127.0.0.1:port`` started first (its start time printed
-    as ``RAY_HEAD_START_S <seconds>`` on stderr) and stopped after.
-
-    Raises:
-        CellError: ``unshare`` is not installed (util-linux).
-    """
-    if shutil.which("unshare") is None:
-        raise CellError("a loopback-only Ray cluster needs unshare (util-linux); or join one with --address")
+    """argv running ``command`` (a shell line) in fresh network and process namespaces with only
+    loopback up, a Ray head of ``num_cpus`` CPUs on ``127.0.0.1:port`` started first (its start
+    time printed as ``RAY_HEAD_START_S <seconds>`` on stderr) and stopped after; all of it is
+    killed if the process that runs the argv dies. :func:`check_namespace` says whether it can."""
     ray = shlex.quote(str(ray_binary()))
     start = (
         f"{ray} start --head --node-ip-address=127.0.0.1 --port={port} --include-dashboard=false "
@@ -50,4 +73,33 @@ def in_loopback_namespace(command: str, num_cpus: int = 2, port: int = RAY_PORT)
         f'awk "BEGIN {{ print \\"{STARTED}\\", $t1 - $t0 }}" >&2; '
         f"trap '{ray} stop --force >/dev/null 2>&1' EXIT; {command}"
     )
-    return ["unshare", "--net", "--pid", "--fork", "--mount-proc", "--map-root-user", "sh", "-c", script]
+    return [*ORPHAN_GUARD, *NAMESPACE, "sh", "-c", script]
+
+
+def run_in_loopback_namespace(command: str, num_cpus: int) -> int:
+    """Run :func:`in_loopback_namespace`'s argv to its end; its exit code (128 + N for signal N).
+
+    Ctrl-C reaches the command itself (it stops its run as it would alone), so this waits on;
+    SIGTERM ends it all at once (the namespace is killed: a stopped run's torn scenes are what
+    ``--resume`` reruns)."""
+    proc = subprocess.Popen(in_loopback_namespace(command, num_cpus))
+    terminated = False
+
+    def on_term(signum: int, frame: types.FrameType | None) -> None:
+        nonlocal terminated
+        terminated = True
+        proc.kill()
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        while True:
+            try:
+                code = proc.wait()
+                break
+            except KeyboardInterrupt:
+                continue
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if terminated:
+        return 128 + signal.SIGTERM
+    return 128 - code if code < 0 else code

@@ -68,43 +68,33 @@ def run_scene_batch(jobs: list[SceneJob]) -> list[Row]:
 
 
 class RayEngine:
-    """Scenes as Ray tasks in batches (:func:`batch_size`), at most two tasks per CPU in flight,
-    collected with ``ray.wait`` as they finish. ``address`` joins a running cluster
-    (``HOST:PORT``); without it a local one is started (node address 127.0.0.1, dashboard off) and
-    shut down after the run: ``cell scenario`` uses that only where it cannot hold the cluster in
-    a loopback-only namespace (:mod:`cell.lab.ray_loopback`), since Ray binds every interface.
-    Workers write into the run folder, so on a cluster it must be on storage every node mounts at
-    the same path."""
+    """Scenes as Ray tasks in batches (:func:`batch_size`) on the cluster at ``address``
+    (``HOST:PORT``), as many in flight as it has CPUs (or ``workers``, where fewer), collected with
+    ``ray.wait`` as they finish. There is no local cluster here: Ray binds every interface, so
+    ``cell scenario`` holds one in a loopback-only namespace (:mod:`cell.lab.ray_loopback`) and
+    joins it. Workers write into the run folder, so on a cluster it must be on storage every node
+    mounts at the same path."""
 
     name = "ray"
 
-    def __init__(self, address: str | None, workers: int) -> None:
+    def __init__(self, address: str, workers: int | None = None) -> None:
         self.address = address
-        self.workers = max(1, workers)
+        self.workers = workers
 
     def run(self, jobs: Sequence[SceneJob], on_row: Callable[[Row], None]) -> None:
         ray = require_ray()
         if not jobs:
             return
-        if self.address is None:
-            ray.init(
-                num_cpus=self.workers,
-                include_dashboard=False,
-                _node_ip_address=LOOPBACK,
-                object_store_memory=OBJECT_STORE_BYTES,
-                log_to_driver=False,
-            )
-        else:
-            ray.init(address=self.address, log_to_driver=False)
+        ray.init(address=self.address, log_to_driver=False)
         try:
             task = ray.remote(num_cpus=1, max_retries=TASK_RETRIES)(run_scene_batch)
             cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
-            size = batch_size(len(jobs), cpus)
+            slots = min(cpus, self.workers) if self.workers else cpus
+            size = batch_size(len(jobs), slots)
             batches = [list(jobs[i : i + size]) for i in range(0, len(jobs), size)]
-            in_flight_max = 2 * cpus
             pending: list[Any] = []
             while batches or pending:
-                while batches and len(pending) < in_flight_max:
+                while batches and len(pending) < slots:
                     pending.append(task.remote(batches.pop(0)))
                 ready, pending = ray.wait(pending, num_returns=1)
                 for ref in ready:
@@ -112,10 +102,6 @@ class RayEngine:
                         on_row(row)
         finally:
             ray.shutdown()
-
-
-LOOPBACK = "127.0.0.1"
-OBJECT_STORE_BYTES = 256 * 2**20  # rows are small: a local cluster needs little shared memory
 
 
 def require_ray() -> Any:

@@ -91,15 +91,18 @@ def test_commands_take_effect_and_invalid_ones_change_nothing(tmp_path: Path) ->
             if resumed:  # the estop arrives while the arm is busy
                 moving_after_resume.set()
                 await asyncio.sleep(0.5)
-            else:
-                await asyncio.sleep(0.02)
+            else:  # slow enough that the pause arrives before the scene's last attempt ends
+                await asyncio.sleep(0.1)
+
+        async def paused() -> None:
+            while cell.controller.state != "paused":
+                await asyncio.sleep(0.01)
 
         async def operator() -> None:  # an outside client: pause, resume, then estop
             nonlocal resumed
             await first.wait()
             replies["pause"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "pause")
-            while cell.controller.state != "paused":
-                await asyncio.sleep(0.01)
+            await asyncio.wait_for(paused(), 30.0)
             resumed = True
             replies["resume"] = await asyncio.to_thread(send_command, [endpoint], "bus-test", "resume")
             await moving_after_resume.wait()

@@ -163,6 +163,15 @@ def test_run_as_a_fleet_member_renames_the_cell_and_makes_it_a_client() -> None:
     assert member.bus.metrics_period_s == load_config(UR5_SIM).bus.metrics_period_s
 
 
+def test_a_fleet_member_needs_its_own_keys_and_a_bus(tmp_path: Path) -> None:
+    fixed = load_config(write_variant(tmp_path, {"bus": {"prefix": "site/cell"}}))
+    with pytest.raises(ConfigError) as info:
+        fixed.as_fleet_member("cell-7", None)
+    assert info.value.key == "bus.prefix"
+    quiet = load_config(write_variant(tmp_path, {"bus": {"enabled": False}}))
+    assert quiet.as_fleet_member(None, ("tcp/127.0.0.1:7447",)).bus.enabled  # --connect joins
+
+
 @pytest.mark.parametrize(
     "args", [["--cell-id", "cell 7"], ["--connect", "127.0.0.1:7447"], ["--cell-id", "a/b"]]
 )

@@ -8,6 +8,7 @@ two joined by ``--cell-id/--connect``, one by its config's ``bus.mode: client``)
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -47,9 +48,10 @@ def listening_ports(pid: int) -> list[str]:
     fd_dir = Path(f"/proc/{pid}/fd")
     inodes = set()
     for fd in fd_dir.iterdir():
-        target = os.readlink(fd) if fd.is_symlink() else ""
-        if target.startswith("socket:["):
-            inodes.add(target[len("socket:[") : -1])
+        with contextlib.suppress(FileNotFoundError):  # closed since the listing
+            target = os.readlink(fd)
+            if target.startswith("socket:["):
+                inodes.add(target[len("socket:[") : -1])
     listening = []
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         for line in Path(table).read_text().splitlines()[1:]:
@@ -122,7 +124,7 @@ def test_a_router_three_cells_one_monitor_and_a_pause_for_one(
 
     routed = Lines(start("router", "--listen", router))
     assert "router on" in routed.next(30.0)
-    monitor = Lines(start("monitor", "--json", "--connect", router, "--duration", "300"))
+    monitor = Lines(start("monitor", "--json", "--connect", router))
     base, member = base_config(tmp_path, router)
     common = ("--objects", "3", "--wait-start")
     cells = {

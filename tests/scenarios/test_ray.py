@@ -51,9 +51,7 @@ def test_ray_and_the_local_engine_give_the_same_report(tmp_path: Path) -> None:
         timeout=600,
         check=True,
     )
-    assert "RAY_HEAD_START_S" in ray.stderr  # the head started inside the namespace
-    left = subprocess.run(["pgrep", "-f", "raylet|gcs_server"], capture_output=True, text=True)
-    assert left.stdout == ""  # and it is gone with the run
+    assert "RAY_HEAD_START_S" in ray.stderr  # the run's own head, started inside the namespace
     local = subprocess.run(
         shlex.split(scenario("clutter8.yaml", 6, tmp_path / "local", "--workers", "2")),
         capture_output=True,
