@@ -93,10 +93,15 @@ class RayEngine:
             size = batch_size(len(jobs), slots)
             batches = [list(jobs[i : i + size]) for i in range(0, len(jobs), size)]
             pending: list[Any] = []
-            while batches or pending:
+
+            def top_up() -> None:
                 while batches and len(pending) < slots:
                     pending.append(task.remote(batches.pop(0)))
-                ready, pending = ray.wait(pending, num_returns=1)
+
+            top_up()
+            while pending:
+                ready, pending[:] = ray.wait(pending, num_returns=1)
+                top_up()  # before this batch's rows are handled: no CPU waits on the report
                 for ref in ready:
                     for row in ray.get(ref):
                         on_row(row)
