@@ -26,7 +26,7 @@ import json
 import logging
 import re
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -92,6 +92,12 @@ class BusParams(StrictParams):
         None, description="a Zenoh JSON5 config file applied first (authentication, TLS, access control)"
     )
 
+    @property
+    def reach(self) -> tuple[str, tuple[str, ...]]:
+        """The key and endpoints that say where the bus is: a peer's ``listen``, a client's
+        ``connect``."""
+        return ("bus.listen", self.listen) if self.mode == "peer" else ("bus.connect", self.connect)
+
     @model_validator(mode="before")
     @classmethod
     def _a_client_listens_on_nothing(cls, data: Any) -> Any:
@@ -115,7 +121,7 @@ def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | N
     """A warning when the bus listens beyond loopback with nobody to authenticate commands."""
     if not params.enabled:
         return None
-    endpoints = params.listen if params.mode == "peer" else params.connect
+    key, endpoints = params.reach
     exposed = [e for e in endpoints if e.startswith(("tcp/", "udp/", "tls/", "quic/", "ws/"))]
     exposed = [e for e in exposed if not any(f"/{h}:" in e for h in LOOPBACK_HOSTS)]
     if not exposed:
@@ -125,7 +131,6 @@ def exposure_warning(params: BusParams, base_dir: Path | None = None) -> str | N
             user = zenoh_config(params, base_dir).get_json("transport/auth/usrpwd/user")
             if user not in ("null", '""'):
                 return None
-    key = "bus.listen" if params.mode == "peer" else "bus.connect"
     return (
         f"{key} {exposed} is reachable beyond this machine and nothing authenticates commands: "
         "anyone on the network can stop or start the cell (bus.zenoh_config: docs/zenoh.md, Security)"
@@ -150,11 +155,22 @@ def zenoh_config(params: BusParams, base_dir: Path | None = None) -> zenoh.Confi
             raise ConfigError(path, "bus.zenoh_config", f"invalid Zenoh config: {exc}") from None
     else:
         config = zenoh.Config()
-    config.insert_json5("mode", json.dumps(params.mode))
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(list(params.listen)))
-    config.insert_json5("connect/endpoints", json.dumps(list(params.connect)))
+    with_endpoints(config, params.mode, params.listen, params.connect)
     config.insert_json5("transport/link/tx/lease", str(params.lease_ms))
+    return config
+
+
+def with_endpoints(
+    config: zenoh.Config, mode: str, listen: Sequence[str], connect: Sequence[str] | None
+) -> zenoh.Config:
+    """``config`` as every pickcell session opens: ``mode``, multicast scouting off (each names
+    whom it connects to), its listen endpoints and, unless None (the file's stand), its connect
+    endpoints."""
+    config.insert_json5("mode", json.dumps(mode))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    if connect is not None:
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     return config
 
 
@@ -208,12 +224,14 @@ class CellBus:
         try:
             self._session = zenoh.open(self._config)
         except Exception as exc:
-            where = self.params.listen if self.params.mode == "peer" else self.params.connect
-            raise DriverError("bus", f"Zenoh session did not open on {list(where)}: {exc}") from None
+            raise DriverError(
+                "bus", f"Zenoh session did not open on {list(self.params.reach[1])}: {exc}"
+            ) from None
         # Claim the prefix first, then look for other claims: of two cells started at once with
         # one id, the later to look sees the other (both may refuse; neither runs beside the other).
-        owner = self._session.liveliness().declare_token(f"{self.prefix}/owner/{self._session.zid()}")
-        if await asyncio.to_thread(self._other_owners):
+        claim = f"{self.prefix}/owner/{self._session.zid()}"
+        owner = self._session.liveliness().declare_token(claim)
+        if await asyncio.to_thread(self._other_owners, claim):
             owner.undeclare()
             self._session.close()
             self._session = None
@@ -241,9 +259,8 @@ class CellBus:
             await asyncio.sleep(0.02)
         log.info("%s: bus open under %s", self.cell_id, self.prefix)
 
-    def _other_owners(self) -> list[str]:
-        """Other live sessions that claim this prefix (cells with the same id)."""
-        own = f"{self.prefix}/owner/{self._session.zid()}"
+    def _other_owners(self, own: str) -> list[str]:
+        """Other live sessions than ``own``'s claim that claim this prefix (cells with the same id)."""
         replies = self._session.liveliness().get(f"{self.prefix}/owner/*", timeout=PREFIX_CHECK_S)
         keys = [str(reply.ok.key_expr) for reply in replies if reply.ok is not None]
         return [key for key in keys if key != own]

@@ -198,7 +198,6 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--cell-id", type=cell_id_arg, default=None, help="run as this cell (config's cell_id)")
     run.add_argument(
         "--connect",
-        dest="router",
         type=endpoint_arg,
         action="append",
         default=None,
@@ -387,8 +386,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)  # to run itself again (a Ray namespace)
-    if getattr(args, "connect", "unset") is None:
-        args.connect = ["tcp/127.0.0.1:7447"]
     level = [logging.WARNING, logging.INFO, logging.DEBUG][min(args.verbose, 2)]
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if not getattr(args, "default_allocator", False):

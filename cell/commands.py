@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from cell.bus import PEER_LISTEN
 from cell.config import CellConfig, load_config
 from cell.events import Ending
 
@@ -30,7 +31,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from cell.run import run_session
 
     config = _with_overrides(load_config(args.config), args).as_fleet_member(
-        args.cell_id, tuple(args.router) if args.router else None
+        args.cell_id, tuple(args.connect) if args.connect else None
     )
     check_reach(config)
     for warning in config.warnings():
@@ -147,13 +148,14 @@ def cmd_diagram(args: argparse.Namespace) -> int:
 def cmd_monitor(args: argparse.Namespace) -> int:
     from cell.monitor import monitor
 
-    return monitor(args.connect, args.cell, args.json, args.duration, args.zenoh_config)
+    return monitor(args.connect or list(PEER_LISTEN), args.cell, args.json, args.duration, args.zenoh_config)
 
 
 def cmd_cmd(args: argparse.Namespace) -> int:
     from cell.monitor import print_command_reply, send_command
 
-    reply = send_command(args.connect, args.cell, args.name, args.timeout, args.zenoh_config)
+    connect = args.connect or list(PEER_LISTEN)
+    reply = send_command(connect, args.cell, args.name, args.timeout, args.zenoh_config)
     return print_command_reply(reply, args.cell, args.name)
 
 

@@ -19,16 +19,14 @@ from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
+from cell.bus import with_endpoints
 from core.errors import DriverError
 
 
 def client_config(connect: list[str], zenoh_config: str | None = None) -> zenoh.Config:
     """A connecting session; ``zenoh_config`` (JSON5) carries credentials and TLS settings."""
     config = zenoh.Config.from_file(zenoh_config) if zenoh_config else zenoh.Config()
-    config.insert_json5("mode", '"peer"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("listen/endpoints", "[]")
-    config.insert_json5("connect/endpoints", json.dumps(connect))
+    with_endpoints(config, "peer", (), connect)
     # Retry often while the cell is not up yet, so a monitor started first catches its first state.
     retry = {"period_init_ms": 100, "period_max_ms": 400, "period_increase_factor": 1.5}
     config.insert_json5("connect/retry", json.dumps(retry))
@@ -56,14 +54,15 @@ class CellRow:
     updated: float = field(default_factory=time.time)
 
 
-def _cell_of(key: str) -> str:
+def cell_of(key: str) -> str:
+    """The cell id in one of its keys (``pickcell/<cell_id>/...``)."""
     parts = key.split("/")
     return parts[1] if len(parts) > 1 else key
 
 
 def apply(rows: dict[str, CellRow], key: str, body: dict[str, Any] | None, alive: bool | None = None) -> None:
     """Fold one message (or a liveliness change) into the table's rows."""
-    cell = _cell_of(key)
+    cell = cell_of(key)
     row = rows.setdefault(cell, CellRow(cell))
     row.updated = time.time()
     if alive is not None:

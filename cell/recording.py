@@ -66,12 +66,11 @@ class SessionRecorder:
     ) -> None:
         """Raises:
         CellError: Rerun is not installed, or the cell has no arm."""
-        require_rerun()
+        check_recordable(drivers)
         import rerun as rr
 
         from cell.recording_log import RecordingLog
 
-        check_recordable(drivers)
         assert drivers.arm is not None
         kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
         self.path = folder / RECORDING

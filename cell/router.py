@@ -9,7 +9,6 @@ instead: the cells cannot tell the difference.
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import threading
@@ -19,7 +18,8 @@ from typing import Any
 
 import zenoh
 
-from cell.bus import PEER_LISTEN, BusParams, exposure_warning
+from cell.bus import PEER_LISTEN, BusParams, exposure_warning, with_endpoints
+from cell.monitor import cell_of
 from core.errors import DriverError
 
 CELL_KEYS = "pickcell/*"
@@ -29,10 +29,7 @@ def router_config(listen: Sequence[str], zenoh_config: str | None = None) -> zen
     """A router's Zenoh config: the optional JSON5 file (credentials, TLS, other routers to
     connect to), then its listen endpoints; multicast scouting off (cells name their router)."""
     config = zenoh.Config.from_file(zenoh_config) if zenoh_config else zenoh.Config()
-    config.insert_json5("mode", '"router"')
-    config.insert_json5("scouting/multicast/enabled", "false")
-    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    return config
+    return with_endpoints(config, "router", listen, None)
 
 
 def open_router(listen: Sequence[str], zenoh_config: str | None = None) -> Any:
@@ -49,7 +46,7 @@ def open_router(listen: Sequence[str], zenoh_config: str | None = None) -> Any:
 
 def announce(sample: Any) -> None:
     """One line as a cell's liveliness token comes or goes (on a Zenoh thread)."""
-    cell = str(sample.key_expr).split("/")[1]
+    cell = cell_of(str(sample.key_expr))
     print(f"{'joined' if sample.kind == zenoh.SampleKind.PUT else 'gone'}: {cell}", flush=True)
 
 

@@ -22,10 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from cell.lab.ray_loopback import STARTED, check_namespace
+from cell.lab.scenario_report import RATES as REPORT_RATES
 from cell.lab.scene_engines import require_ray
 from core.errors import CellError
 
-RATES = ("success_rate", "completion_rate", "declutter_rate", "action_efficiency", "failure_kinds")
+RATES = (*(key for key, _ in REPORT_RATES), "failure_kinds")  # what every leg must agree on
 LEG_TIMEOUT_S = 3600.0
 
 
@@ -57,18 +58,13 @@ def run_leg(
         CellError: The run failed (its last lines of output in the message).
     """
     argv = _scenario_argv(suite, robot, scenes, workers, out)
-    start_s = None
     if engine == "ray":  # without an address: a loopback-only cluster of ``workers`` CPUs per run
         argv += ["--engine", "ray", *(["--address", ray_address] if ray_address else [])]
     done = subprocess.run(argv, capture_output=True, text=True, timeout=LEG_TIMEOUT_S, check=False)
     if done.returncode != 0:
         tail = " | ".join((done.stderr or done.stdout).strip().splitlines()[-3:])
         raise CellError(f"bench sweep: the {engine} run with {workers} worker(s) failed: {tail}")
-    found = re.search(rf"{STARTED} ([0-9.]+)", done.stderr)
-    if found:
-        start_s = round(float(found.group(1)), 1)
-    folder = Path(json.loads(done.stdout.strip().splitlines()[-1])["folder"])
-    report = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    report = json.loads(done.stdout.strip().splitlines()[-1])  # --json: the report less scene rows
     wall_s = float(report["wall_s"])
     row = report["robots"][robot]
     leg: dict[str, Any] = {
@@ -78,8 +74,9 @@ def run_leg(
         "scenes_per_hour": round(row["scenes"] * 3600.0 / wall_s, 1),
         "rates": {k: row[k] for k in RATES},
     }
-    if start_s is not None:
-        leg["cluster_start_s"] = start_s
+    found = re.search(rf"{STARTED} ([0-9.]+)", done.stderr)
+    if found:
+        leg["cluster_start_s"] = round(float(found.group(1)), 1)
     return leg
 
 

@@ -57,14 +57,14 @@ def check_namespace() -> None:
         raise CellError(NO_NAMESPACE.format(why=reason))
 
 
-def in_loopback_namespace(command: str, num_cpus: int = 2, port: int = RAY_PORT) -> list[str]:
+def in_loopback_namespace(command: str, num_cpus: int = 2) -> list[str]:
     """argv running ``command`` (a shell line) in fresh network and process namespaces with only
-    loopback up, a Ray head of ``num_cpus`` CPUs on ``127.0.0.1:port`` started first (its start
+    loopback up, a Ray head of ``num_cpus`` CPUs on ``127.0.0.1:RAY_PORT`` started first (its start
     time printed as ``RAY_HEAD_START_S <seconds>`` on stderr) and stopped after; all of it is
     killed if the process that runs the argv dies. :func:`check_namespace` says whether it can."""
     ray = shlex.quote(str(ray_binary()))
     start = (
-        f"{ray} start --head --node-ip-address=127.0.0.1 --port={port} --include-dashboard=false "
+        f"{ray} start --head --node-ip-address=127.0.0.1 --port={RAY_PORT} --include-dashboard=false "
         f"--num-cpus={num_cpus} --disable-usage-stats --object-store-memory={OBJECT_STORE_BYTES}"
     )
     script = (

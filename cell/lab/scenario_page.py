@@ -8,17 +8,14 @@ from pathlib import Path
 from typing import Any
 
 from cell.html_page import cell, esc, img, num, page, png_uri, table
-from cell.lab.scenario_report import RATES
+from cell.lab.scenario_report import RATES, rate_text
 from cell.session_page import SESSION_PAGE, write_session_page
 
 RUN_PAGE = "report.html"
 
 
 def _rate(rate: dict[str, Any] | None) -> str:
-    if not rate or rate.get("value") is None:
-        return cell("-", "num")
-    lo, hi = rate["ci95"]
-    return cell(f"{100 * rate['value']:.1f} % [{100 * lo:.0f}-{100 * hi:.0f}]", "num")
+    return cell(rate_text(rate) if rate else "-", "num")
 
 
 def _scene_link(folder: Path, session: str) -> str:
@@ -50,10 +47,7 @@ def scenario_html(report: dict[str, Any], folder: Path) -> str:
         rows.append(
             [
                 cell(f"paper: {paper.get('source', '')}"),
-                *(
-                    num(paper.get(key), 1, 100.0, " %") if paper.get(key) is not None else cell("-", "num")
-                    for key, _ in RATES
-                ),
+                *(num(paper.get(key), 1, 100.0, " %") for key, _ in RATES),
                 cell("-"),
                 cell("-"),
                 cell("-"),

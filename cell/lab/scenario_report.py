@@ -16,7 +16,8 @@ RATES: tuple[tuple[str, str], ...] = (
 )
 
 
-def _rate_cell(rate: dict[str, Any]) -> str:
+def rate_text(rate: dict[str, Any]) -> str:
+    """A rate with its 95 % interval: ``93.1 % [85-97]``, or ``-`` when it has no trials."""
     if rate["value"] is None:
         return "-"
     lo, hi = rate["ci95"]
@@ -60,7 +61,7 @@ def print_report(report: dict[str, Any], console: Console) -> None:
         pushes = "-" if row.get("pushes_per_scene") is None else f"{row['pushes_per_scene']:.2f}"
         table.add_row(
             robot,
-            *(_rate_cell(row[key]) if key in row else "-" for key, _ in RATES),
+            *(rate_text(row[key]) if key in row else "-" for key, _ in RATES),
             pushes if moved["value"] is None else f"{pushes} ({100 * moved['value']:.0f} %)",
             "-" if pph is None else f"{pph:.0f}",
             # Beside the speed: objects lost from the grip (slips) and those that fell outside

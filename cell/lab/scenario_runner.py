@@ -74,18 +74,21 @@ def run_suite(
         out.mkdir(parents=True, exist_ok=True)
         (out / RUN_MANIFEST).write_text(json.dumps(manifest, indent=2), encoding="utf-8")
     jobs = suite_jobs(suite, robots, seeds, out, scorer, record)
-    done = [job for job in jobs if resume is not None and finished(job)]
-    results: list[dict[str, Any]] = [scene_row(job) for job in done]
-    for i, result in enumerate(results, start=1):
-        if on_scene is not None:
-            on_scene(result, i, len(jobs))
-    started = time.perf_counter()
-    todo = [job for job in jobs if job not in done]
+    results: list[dict[str, Any]] = []
 
     def on_row(result: dict[str, Any]) -> None:
         results.append(result)
         if on_scene is not None:
             on_scene(result, len(results), len(jobs))
+
+    todo = []
+    for job in jobs:
+        if resume is not None and finished(job):
+            on_row(scene_row(job))  # a scene the stopped run finished: scored as it stands
+        else:
+            todo.append(job)
+    resumed = len(results)
+    started = time.perf_counter()
 
     engine = engine or LocalEngine(workers)
     engine.run(todo, on_row)
@@ -98,14 +101,13 @@ def run_suite(
         "scorer": scorer or "config",
         "workers": workers,
         "engine": engine.name,
-        "resumed_scenes": len(done),
+        "resumed_scenes": resumed,
         "wall_s": round(time.perf_counter() - started, 1),
         "folder": str(out),
         "robots": _by_robot(results, robots),
     }
     if suite.faults:
         report["faults"] = fault_rows(results)
-    out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps(report, indent=2), encoding="utf-8")
     return report
 

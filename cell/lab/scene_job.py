@@ -51,8 +51,6 @@ def quiet_worker() -> None:
     import cv2
 
     cv2.setNumThreads(1)
-    import logging
-
     logging.getLogger().setLevel(logging.WARNING)
 
 

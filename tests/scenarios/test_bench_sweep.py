@@ -3,13 +3,13 @@ for the run."""
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 from pathlib import Path
 
 from cell.lab.scene_engines import MAX_BATCH_SCENES, batch_size
 from tests.conftest import REPO
+from tests.scenarios.rates import last_json
 
 
 def test_a_ray_task_holds_one_scene_in_a_short_run_and_a_batch_in_a_long_one() -> None:
@@ -38,7 +38,7 @@ def test_the_sweep_reports_each_engine_and_the_same_rates(tmp_path: Path) -> Non
         timeout=600,
         check=True,
     )
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result = last_json(done.stdout)
     assert [(leg["engine"], leg["workers"]) for leg in result["legs"]] == [("local", 1), ("ray", 1)]
     assert all(leg["wall_s"] > 0 and leg["scenes_per_hour"] > 0 for leg in result["legs"])
     assert result["legs"][1]["cluster_start_s"] > 0  # the loopback cluster the Ray leg held

@@ -16,11 +16,10 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
 
 from cell.lab.ray_loopback import RAY_PORT, in_loopback_namespace
 from tests.conftest import REPO
-from tests.scenarios.rates import rates
+from tests.scenarios.rates import last_json, rates
 
 BIN = Path(sys.executable).parent
 
@@ -34,12 +33,6 @@ def scenario(suite: str, scenes: int, out: Path, *extra: str) -> str:
         str(scenes),
     ]
     return shlex.join([*args, "--out", str(out), "--json", *extra])
-
-
-def last_json(stdout: str) -> dict[str, Any]:
-    """The report line: `--json` prints it last (Ray's raylet may print its own lines before it,
-    e.g. that a worker died)."""
-    return dict(json.loads(stdout.strip().splitlines()[-1]))
 
 
 def test_ray_and_the_local_engine_give_the_same_report(tmp_path: Path) -> None:
