@@ -43,11 +43,13 @@ from cell.lab.sim_tools import (
     cmd_coverage,
     cmd_dataset,
     cmd_detect,
+    cmd_evaluate,
     cmd_motion_demo,
     cmd_record,
     cmd_world_show,
 )
 from core.errors import CellError
+from perception.pipeline import DETECTORS
 
 EXIT_USER_ERROR = 2
 
@@ -79,19 +81,56 @@ def cmd_doctor(args: argparse.Namespace) -> int:
 def cmd_train(args: argparse.Namespace) -> int:
     from rich.progress import Progress
 
-    from perception.train import train
+    if args.model != "cnn":
+        return _train_detector(args)
+    from perception.model import DEFAULT_WEIGHTS
+    from perception.train import EPOCHS, train
 
+    epochs, out = args.epochs or EPOCHS, args.out or DEFAULT_WEIGHTS
     with Progress() as bar:
-        task = bar.add_task("epochs", total=args.epochs)
+        task = bar.add_task("epochs", total=epochs)
 
         def on_epoch(epoch: int, row: dict[str, float]) -> None:
             bar.update(task, completed=epoch, description=f"epoch {epoch}: val {row['val_acc']:.3f}")
 
-        card = train(Path(args.data), Path(args.out), args.seed, args.epochs, on_epoch, args.extras)
+        card = train(Path(args.data), Path(out), args.seed, epochs, on_epoch, args.extras)
+    args.out = out
     print(
         f"{args.out}: val accuracy {card['val_accuracy']:.3f}, test accuracy {card['test_accuracy']:.3f} "
         f"(unseen objects); top-ranked precision cnn {card['test_top_ranked_precision']['cnn']:.3f} vs "
         f"heuristic {card['test_top_ranked_precision']['heuristic']:.3f}; card and curves beside it"
+    )
+    return 0
+
+
+def _train_detector(args: argparse.Namespace) -> int:
+    from rich.progress import Progress
+
+    from perception.detector_model import DEFAULT_DETECTOR_WEIGHTS
+    from perception.detector_train import EPOCHS, train_detector
+
+    if args.extras:
+        raise CellError("--extras is for the cnn scorer only")
+    for name in ("background.npz", "train_frames.npz", "val_frames.npz", "test_frames.npz"):
+        if not (args.data / name).is_file():
+            raise CellError(
+                f"{args.data / name} not found: make the dataset with: cell dataset --out {args.data}"
+            )
+    params = load_config(args.config).perception
+    epochs, out = args.epochs or EPOCHS[args.model], args.out or DEFAULT_DETECTOR_WEIGHTS[args.model]
+    with Progress() as bar:
+        task = bar.add_task("epochs", total=epochs)
+
+        def on_epoch(epoch: int, row: dict[str, float]) -> None:
+            text = (
+                f"epoch {epoch}: loss {row['train_loss']:.3f}, val rectangle metric {row['val_metric']:.3f}"
+            )
+            bar.update(task, completed=epoch, description=text)
+
+        card = train_detector(args.model, args.data, out, args.seed, epochs, on_epoch, params)
+    print(
+        f"{out}: rectangle metric (top-ranked per scene, unseen objects) val {card['val_scene_metric']:.3f}, "
+        f"test {card['test_scene_hits']}/{card['test_scenes']}; card and curves beside it"
     )
     return 0
 
@@ -160,6 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench_perc.add_argument("--repeats", type=int, default=5, help="detections per frame")
     bench_perc.add_argument("--json", action="store_true", help="one JSON line")
     bench_perc.add_argument("--scorer", choices=["heuristic", "random", "cnn", "cnn+heuristic"], default=None)
+    bench_perc.add_argument(
+        "--detector", choices=list(DETECTORS), default=None, help="candidates from (default: config)"
+    )
     bench_perc.add_argument(
         "--default-allocator",
         action="store_true",
@@ -316,17 +358,45 @@ def build_parser() -> argparse.ArgumentParser:
     dataset.add_argument("--seed", type=int, default=0)
     dataset.set_defaults(func=cmd_dataset)
 
-    train = sub.add_parser("train", help="train the CNN grasp scorer on a dataset (deterministic, CPU)")
+    train = sub.add_parser(
+        "train", help="train the CNN grasp scorer or a rectangle detector on a dataset (deterministic, CPU)"
+    )
+    train.add_argument(
+        "--model",
+        choices=["cnn", "grpn", "regression"],
+        default="cnn",
+        help="cnn: seed 000's scorer; grpn: seed 003's detector; regression: seed 004's",
+    )
     train.add_argument("--data", type=Path, default=Path("runs/dataset-l"))
-    train.add_argument("--out", type=Path, default=Path("perception/data/grasp_cnn.pt"))
-    train.add_argument("--epochs", type=int, default=25)
+    train.add_argument("--out", type=Path, default=None, help="weights file (default: the shipped one)")
+    train.add_argument(
+        "--epochs", type=int, default=None, help="default: 25 (cnn), 30 (grpn), 24 (regression)"
+    )
     train.add_argument("--seed", type=int, default=0)
+    train.add_argument(
+        "--config",
+        type=Path,
+        default=Path("configs/ur5_sim.yaml"),
+        help="grpn, regression: the cell config the dataset was made with (its perception settings)",
+    )
     train.add_argument(
         "--extras",
         action="store_true",
         help="add class weights and symmetry augmentation to seed 000's recipe",
     )
     train.set_defaults(func=cmd_train)
+
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="each detector's top grasp on the dataset's test scenes: rectangle metric and a sim trial",
+    )
+    evaluate.add_argument("config", type=Path, nargs="?", default=Path("configs/ur5_sim.yaml"))
+    evaluate.add_argument("--data", type=Path, default=Path("runs/dataset-l"))
+    evaluate.add_argument(
+        "--detector", action="append", choices=list(DETECTORS), help="repeatable; default all"
+    )
+    evaluate.add_argument("--json", action="store_true", help="one JSON line")
+    evaluate.set_defaults(func=cmd_evaluate)
 
     scenario = sub.add_parser(
         "scenario", help="run a scenario suite on sim robots, scored with ground truth after the fact"
@@ -344,6 +414,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["heuristic", "random", "cnn", "cnn+heuristic"],
         default=None,
         help="replace the configs' grasp scorer (for comparisons)",
+    )
+    scenario.add_argument(
+        "--detector",
+        choices=list(DETECTORS),
+        default=None,
+        help="replace the configs' candidate detector: analytic, grpn (seed 003), regression (seed 004)",
     )
     scenario.add_argument("--record", action="store_true", help="a session.rrd per scene (pickcell[record])")
     scenario.add_argument(
@@ -370,6 +446,10 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--seed", type=int, default=0)
     detect.add_argument("--objects", type=int, default=None, help="objects in the pile (config default)")
     detect.add_argument("--out", type=Path, default=Path("det.png"))
+    detect.add_argument(
+        "--detector", choices=list(DETECTORS), default=None, help="candidates from (default: config)"
+    )
+    detect.add_argument("--compare", action="store_true", help="every detector side by side in one picture")
     detect.add_argument("--gui", action="store_true", help="PyBullet window (needs a display)")
     detect.set_defaults(func=cmd_detect)
     coverage = sub.add_parser(

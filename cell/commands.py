@@ -179,7 +179,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     from cell.lab.scenario_page import write_scenario_page
     from cell.lab.scenario_report import plot_faults, plot_report, print_report
     from cell.lab.scenario_runner import run_suite
-    from cell.lab.scenario_suite import load_suite
+    from cell.lab.scenario_suite import GraspMethod, load_suite
     from cell.lab.scene_engines import LocalEngine, RayEngine, SceneEngine, require_ray
 
     suite = load_suite(args.suite)
@@ -215,8 +215,9 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         if args.address is None:
             return _in_a_loopback_ray_cluster(args, workers)
         engine = RayEngine(args.address, args.workers)
+    method = GraspMethod(args.scorer, args.detector)
     report = run_suite(
-        suite, robots, args.scenes, workers, args.out, on_scene, args.scorer, args.record, engine, args.resume
+        suite, robots, args.scenes, workers, args.out, on_scene, method, args.record, engine, args.resume
     )
     plot_report(report, Path(report["folder"]) / "report.png")
     write_scenario_page(report, Path(report["folder"]))  # each scene's page was written beside its journal

@@ -3,15 +3,20 @@
 background -> regions -> candidates (configured generators) -> validation -> scoring -> ranking ->
 pixel to world. Pure: it works on frames and arrays only, and a frame with nothing graspable
 returns an empty result with the reason, never an exception.
+
+``perception.detector`` picks where the candidates come from: ``analytic`` (the generators
+above, the default), ``grpn`` (seed 003's rotated proposal network) or ``regression`` (seed
+004's rectangle regression); a network's rectangles go through the same validation, ranking
+and pixel-to-world, scored by the network instead of ``scorer``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import cv2
 import numpy as np
@@ -27,11 +32,18 @@ from perception.gripper import GraspParams, GripperGeometry
 from perception.hand_fit import BinBounds, HandFit
 from perception.push import PushParams
 from perception.regions import find_regions
+from perception.rgd import bin_box, mask_box
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut, foreground_box
-from perception.types import Detection, GraspPose, Reject, Rejected
+from perception.types import Detection, GraspPose, GraspRect, Region, Reject, Rejected
 from perception.validation import validate
 
+if TYPE_CHECKING:
+    from perception.rect_detectors import RectDetector  # imports torch: only where a network is asked for
+
+FloatArray = npt.NDArray[np.float64]
+DetectorName = Literal["analytic", "grpn", "regression"]
+DETECTORS: tuple[DetectorName, ...] = ("analytic", "grpn", "regression")
 MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale background
 
 
@@ -49,6 +61,15 @@ class PerceptionParams(StrictParams):
     )
     cnn_regions: int = Field(3, ge=1, description="cnn scorers: regions (highest first) the network re-ranks")
     cnn_per_region: int = Field(6, ge=1, description="cnn scorers: the heuristic's best this many per region")
+    detector: DetectorName = Field(
+        "analytic",
+        description="candidates from: the analytic generators, seed 003's GRPN or seed 004's regression",
+    )
+    detector_weights: str | None = Field(
+        None, description="grpn, regression: weights file; default the shipped perception/data/<detector>.pt"
+    )
+    detector_top_k: int = Field(20, ge=1, description="grpn: rectangles kept after rotated NMS")
+    regression_regions: int = Field(4, ge=1, description="regression: highest regions, one rectangle each")
     min_valid_fraction: float = Field(0.5, gt=0.0, le=1.0, description="valid depth under each finger")
     avoid_radius_m: float = Field(
         0.015, ge=0.0, description="grasps this close to a failed one are skipped [m]"
@@ -72,6 +93,83 @@ def make_scorer(params: PerceptionParams) -> GraspScorer:
         model = load_model_cached(path)
         return CnnScorer(model, params.scorer == "cnn+heuristic", params.cnn_regions, params.cnn_per_region)
     return HeuristicScorer()
+
+
+def make_rect_detector(params: PerceptionParams) -> RectDetector | None:
+    """The configured learned detector with its weights loaded now, or None for the analytic one.
+
+    Raises:
+        ModelError: Its weights are missing or do not fit.
+    """
+    if params.detector == "analytic":
+        return None
+    from perception import rect_detectors  # torch only when asked for
+
+    weights = Path(params.detector_weights) if params.detector_weights else None
+    return rect_detectors.make_rect_detector(
+        params.detector, weights, params.detector_top_k, params.regression_regions
+    )
+
+
+def on_regions(
+    rects: FloatArray, scores: FloatArray, source: str, labels: npt.NDArray[np.int32], finger_width: float
+) -> tuple[list[GraspRect], list[Rejected]]:
+    """A learned detector's rectangles (N, 5) with their scores (N,) as :class:`GraspRect`s of
+    the region under their centres, the fingers ``finger_width`` [px] wide; one whose centre is
+    on no region (or off the image) is rejected."""
+    height, width = labels.shape
+    out: list[GraspRect] = []
+    off: list[Rejected] = []
+    for (u, v, opening, _, angle), score in zip(rects.tolist(), scores.tolist(), strict=True):
+        rect = GraspRect((u, v), angle % np.pi, opening, finger_width, source, 0, score)
+        col, row = round(u), round(v)
+        label = int(labels[row, col]) if 0 <= row < height and 0 <= col < width else 0
+        if label:
+            out.append(dataclasses.replace(rect, region=label))
+        else:
+            off.append(Rejected(rect, Reject.OFF_OBJECT, "centre on no object region"))
+    return out, off
+
+
+def object_regions(
+    frame: RGBDFrame,
+    background: BackgroundModel,
+    params: PerceptionParams,
+    roi: npt.NDArray[np.bool_] | None = None,
+    lap: Callable[[str], None] | None = None,
+) -> tuple[list[Region], npt.NDArray[np.int32], str]:
+    """The frame's object regions and label image (H, W), or none and the reason: the
+    background subtraction and segmentation every detector starts from (``roi``: only there
+    can objects be). ``lap`` is told when each stage ends ("background", "regions").
+
+    Raises:
+        BackgroundError: The frame's size is not the background's.
+    """
+    depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
+    none = np.zeros(depth.shape, np.int32)
+    if depth.shape != background.depth.shape:
+        raise BackgroundError(f"frame is {depth.shape}, background is {background.depth.shape}")
+    height = background.depth - depth  # (H, W) [m], NaN where either is unknown
+    mask = background.foreground(frame, height)
+    if roi is not None:
+        mask &= roi
+    fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
+    if fraction > MAX_FOREGROUND_FRACTION:
+        reason = f"foreground covers {100 * fraction:.0f}% of the frame (camera blocked or background stale)"
+        return [], none, reason
+    if lap is not None:
+        lap("background")
+    seg = params.segmentation
+    box = foreground_box(mask)
+    cut = edge_cut(mask, depth, frame.rgb, seg, box)
+    regions, labels = find_regions(
+        mask, height, depth, params.background.min_region_px, cut, seg.regrow_px, box
+    )
+    if lap is not None:
+        lap("regions")
+    if not regions:
+        return [], labels, "no object regions" if np.isfinite(depth).any() else "no valid depth in the frame"
+    return regions, labels, ""
 
 
 def _near_failed(pose: GraspPose, avoid: Sequence[GraspPose], radius: float, angle_rad: float) -> bool:
@@ -103,7 +201,22 @@ class GraspDetector:
         self.gripper = GripperGeometry.of(hand, params.grasp)
         self.fit = HandFit(hand, params.grasp, BinBounds.of(pick_bin) if pick_bin is not None else None)
         self.scorer = scorer or make_scorer(params)
+        self.rect_detector = make_rect_detector(params)
+        self.pick_bin = pick_bin
         self.roi: npt.NDArray[np.bool_] | None = None  # (H, W): only here can objects be (the pick bin)
+        self._box: tuple[int, int, int, int] | None = None
+
+    def bin_box(self, frame: RGBDFrame) -> tuple[int, int, int, int]:
+        """The pick bin's image box (u0, v0, u1, v1) [px] a learned detector looks at: from the
+        layout's bin, else the region of interest, else the whole frame (found once)."""
+        if self._box is None:
+            if self.pick_bin is not None:
+                self._box = bin_box(self.pick_bin, frame)
+            elif self.roi is not None:
+                self._box = mask_box(self.roi)
+            else:
+                self._box = (0, 0, frame.intrinsics.width, frame.intrinsics.height)
+        return self._box
 
     def detect(self, frame: RGBDFrame, avoid: Sequence[GraspPose] = ()) -> Detection:
         """Ranked validated grasps of ``frame``; ``avoid`` holds grasps that failed before."""
@@ -116,42 +229,25 @@ class GraspDetector:
             timings[name] = 1000 * (now - t0)
             t0 = now
 
-        depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
-        if depth.shape != self.background.depth.shape:
-            raise BackgroundError(f"frame is {depth.shape}, background is {self.background.depth.shape}")
-        height = self.background.depth - depth  # (H, W) [m], NaN where either is unknown
-        mask = self.background.foreground(frame, height)
-        if self.roi is not None:
-            mask &= self.roi
-        fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
-        if fraction > MAX_FOREGROUND_FRACTION:
-            return Detection(
-                [],
-                [],
-                [],
-                f"foreground covers {100 * fraction:.0f}% of the frame (camera blocked or background stale)",
-                timings,
-            )
-        lap("background")
-        seg = self.params.segmentation
-        box = foreground_box(mask)
-        cut = edge_cut(mask, depth, frame.rgb, seg, box)
-        regions, labels = find_regions(
-            mask, height, depth, self.params.background.min_region_px, cut, seg.regrow_px, box
-        )
-        lap("regions")
+        regions, labels, reason = object_regions(frame, self.background, self.params, self.roi, lap)
         if not regions:
-            reason = "no object regions" if np.isfinite(depth).any() else "no valid depth in the frame"
             return Detection([], [], [], reason, timings)
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
         gripper, candidates = self.gripper, self.params.candidates
-        rects = frame_candidates(regions, labels, gripper, fx, candidates)
+        learned: FloatArray | None = None  # a learned detector's scores, in the order of ``rects``
+        off: list[Rejected] = []
+        if self.rect_detector is None:
+            rects = frame_candidates(regions, labels, gripper, fx, candidates)
+        else:
+            rects, off = self._learned(frame, regions, labels)
+            learned = np.array([r.score for r in rects])
         lap("candidates")
         min_valid = self.params.min_valid_fraction
         # With the bin known in 3-D, depth that reads the empty bin is left to the 3-D check.
         static = self.background.depth if self.fit.bin is not None else None
         valid, rejected = validate(rects, by_label, frame, gripper, self.fit, min_valid, static)
+        rejected = off + rejected
         lap("validation")
         # Second pass: a region left without a valid grasp (a rectangle whose MIP grasp met a wall,
         # an object squeezed between neighbours) gets the line generators again, denser and with
@@ -161,7 +257,7 @@ class GraspDetector:
         held = {v.rect.region for v in valid}
         hard = sorted((r for r in regions if r.label not in held), key=lambda r: -r.height)
         hard = hard[: candidates.second_pass_regions]
-        if hard and candidates.second_pass_density > 1.0:
+        if hard and candidates.second_pass_density > 1.0 and learned is None:
             more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
             ok, no = validate(more, by_label, frame, gripper, self.fit, min_valid, static)
             valid, rejected = valid + ok, rejected + no
@@ -170,7 +266,10 @@ class GraspDetector:
         if not valid:
             reason = "no candidate grasps" if not rects else "no candidate passed validation"
             return Detection([], rejected, regions, reason, timings)
-        scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
+        if learned is None:
+            scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
+        else:  # the network's own score, carried on the rectangle through validation
+            scores = np.array([v.rect.score for v in valid])
         grasp = self.params.grasp
         if grasp.max_tilt_deg > 0.0:  # vertical preferred: a tilted grasp loses score with its tilt
             tilt = np.abs(np.array([v.tilt for v in valid]))
@@ -191,3 +290,14 @@ class GraspDetector:
         lap("to_world")
         reason = "" if grasps else "every valid grasp is near one that failed"
         return Detection(grasps, rejected, regions, reason, timings)
+
+    def _learned(
+        self, frame: RGBDFrame, regions: list[Region], labels: npt.NDArray[np.int32]
+    ) -> tuple[list[GraspRect], list[Rejected]]:
+        """The learned detector's rectangles on their regions (the network's score on each) and
+        the ones off every region."""
+        assert self.rect_detector is not None
+        boxes, scores = self.rect_detector.propose(frame, self.background.depth, regions, self.bin_box(frame))
+        top_depth = float(np.median([r.top_depth for r in regions]))
+        finger_px = self.gripper.finger_width_m * frame.intrinsics.fx / top_depth
+        return on_regions(boxes, scores, self.rect_detector.name, labels, finger_px)

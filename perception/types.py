@@ -25,6 +25,7 @@ class Reject(enum.Enum):
     AVOIDED = "avoided"  # too close to a grasp that already failed
     BIN_WALL = "bin_wall"  # the hand model meets the bin's wall, at every tilt searched
     HAND_COLLISION = "hand_collision"  # palm or finger bodies would enter a surface seen in depth
+    OFF_OBJECT = "off_object"  # a learned detector's rectangle centred on no object region
     PLANNER = "planner"  # valid, but the planner refused it (detail: why); counted per reason
 
 

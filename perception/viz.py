@@ -8,6 +8,7 @@ codes, the chosen grasp thick in yellow (with its arrow when tilted).
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -31,6 +32,7 @@ SHORT = {
     "avoided": "AVD",
     "bin_wall": "WALL",
     "hand_collision": "HAND",
+    "off_object": "OFF",
     "planner": "PLAN",
 }
 
@@ -118,3 +120,16 @@ def annotate(frame: RGBDFrame, detection: Detection, scale: int = 2) -> npt.NDAr
         cv2.putText(img, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.putText(img, text, (10, y), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WHITE, 1, cv2.LINE_AA)
     return img
+
+
+def side_by_side(images: Sequence[npt.NDArray[np.uint8]], titles: Sequence[str]) -> npt.NDArray[np.uint8]:
+    """BGR ``images`` in a row, each under its title, padded to the tallest."""
+    height = max(im.shape[0] for im in images)
+    panels = []
+    for im, title in zip(images, titles, strict=True):
+        panel = np.zeros((height + 40, im.shape[1] + 10, 3), np.uint8)
+        panel[40 : 40 + im.shape[0], 5 : 5 + im.shape[1]] = im
+        cv2.putText(panel, title, (8, 28), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (255, 255, 255), 2, cv2.LINE_AA)
+        panels.append(panel)
+    out: npt.NDArray[np.uint8] = np.hstack(panels)
+    return out

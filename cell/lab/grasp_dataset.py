@@ -14,7 +14,10 @@ an object. The label comes from the simulator's ground truth, which is what a la
 
 Written to ``OUT/<split>.npz`` (``patches`` float16 (N, 7, 28, 28) raw, ``labels`` uint8,
 ``scene`` int32, ``source`` generator index, ``rank`` the candidate's heuristic rank in its
-frame) and ``OUT/dataset.json`` (the generation config, counts, positive rates).
+frame) and ``OUT/dataset.json`` (the generation config, counts, positive rates). The rectangle
+detectors (seeds 003 and 004) learn from whole frames: ``OUT/<split>_frames.npz`` holds every
+scene's frame and its tried rectangles with their outcomes (:mod:`perception.rect_data`), and
+``OUT/background.npz`` the empty-bin frames the background model was built from.
 """
 
 from __future__ import annotations
@@ -39,9 +42,11 @@ from perception.background import make_background
 from perception.candidates import GENERATORS
 from perception.features import grasp_patches
 from perception.pipeline import GraspDetector, PerceptionParams
+from perception.rect_data import FrameRecorder, save_background
+from perception.rgd import bin_box
 
 log = logging.getLogger(__name__)
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: frames and tried rectangles for the rectangle detectors
 
 
 def _random_urdfs(first: int, last: int) -> list[str]:
@@ -103,8 +108,12 @@ async def generate(
 ) -> dict[str, Any]:
     """Run every split's scenes and trials; write the dataset; return its summary."""
     world.rebuild()
-    background = make_background([await camera.capture() for _ in range(3)], perception.background)
-    detector = GraspDetector(perception, background, hand, pick_bin)
+    empty = [await camera.capture() for _ in range(3)]
+    background = make_background(empty, perception.background)
+    # The candidates tried are the analytic pipeline's, whatever detector the config runs.
+    detector = GraspDetector(
+        perception.model_copy(update={"detector": "analytic"}), background, hand, pick_bin
+    )
     trials = HandTrials(world, hand.spec, config.grip_force_n)
     base_scene = world.params.scene
     summary: dict[str, Any] = {
@@ -114,12 +123,14 @@ async def generate(
         "splits": {},
     }
     out.mkdir(parents=True, exist_ok=True)
+    save_background(out / "background.npz", empty)
     try:
         for split, count in config.scenes.items():
             world.params = world.params.model_copy(
                 update={"scene": base_scene.model_copy(update={"object_set": SPLITS[split], "kind": "pile"})}
             )
             patches, labels, scenes, sources, ranks = [], [], [], [], []
+            frames: FrameRecorder | None = None
             for k in range(count):
                 seed = SEED_BASE[split] + config.seed * 10_000 + k
                 generate_scene(world, seed, "pile", config.objects)
@@ -128,16 +139,23 @@ async def generate(
                 detection = detector.detect(frame)
                 grasps = detection.grasps
                 chosen = balanced([g.rect.source for g in grasps], config.per_scene)
+                held: list[int] = []
                 if chosen:
                     rects = [grasps[i].rect for i in chosen]
                     by_label = {r.label: r for r in detection.regions}
                     patches.append(grasp_patches(frame, rects, by_label).astype(np.float16))
-                    labels += [int(trials.run(grasps[i])) for i in chosen]
+                    held = [int(trials.run(grasps[i])) for i in chosen]
+                    labels += held
                     scenes += [seed] * len(chosen)
                     sources += [GENERATORS.index(grasps[i].rect.source) for i in chosen]
                     ranks += chosen
+                if frames is None:
+                    frames = FrameRecorder(bin_box(pick_bin, frame))
+                frames.add(seed, frame, [grasps[i].rect for i in chosen], held)
                 if progress is not None:
                     progress(split, k + 1, count)
+            if frames is not None:
+                frames.save(out / f"{split}_frames.npz")
             np.savez_compressed(
                 out / f"{split}.npz",
                 patches=np.concatenate(patches) if patches else np.zeros((0, 7, 28, 28), np.float16),

@@ -56,6 +56,7 @@ def scenario_html(report: dict[str, Any], folder: Path) -> str:
     parts = [
         f"<p>{esc(report.get('description', ''))}</p>",
         f"<p>{len(report['seeds'])} scenes per robot, scorer {esc(report.get('scorer', 'config'))}, "
+        f"detector {esc(report.get('detector', 'config'))}, "
         f"{esc(report.get('wall_s', '?'))} s wall, {esc(report.get('workers', '?'))} workers; "
         "rates with 95 % Wilson intervals, scored with ground truth after each scene.</p>",
         "<h2>Rates</h2>",

@@ -32,6 +32,8 @@ def print_report(report: dict[str, Any], console: Console) -> None:
     """One row per robot, the paper's figures in the last columns."""
     paper = report.get("paper") or {}
     scorer = report.get("scorer", "config")
+    if report.get("detector", "config") != "config":
+        scorer = f"{scorer}, detector: {report['detector']}"
     scenes = len(report["seeds"])
     table = Table(
         title=f"{report['suite']} (scorer: {scorer}): {scenes} scenes per robot ({report['wall_s']} s)"

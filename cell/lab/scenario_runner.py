@@ -18,12 +18,12 @@ from typing import Any
 from cell.journal import read_journal
 from cell.lab.fault_score import fault_row
 from cell.lab.scenario_score import SceneScore, score_scene, summarise
-from cell.lab.scenario_suite import Suite
+from cell.lab.scenario_suite import GRASP_METHOD, GraspMethod, Suite
 from cell.lab.scene_engines import LocalEngine, SceneEngine
 from cell.lab.scene_job import SceneJob, finished, scene_row
 from cell.session import JOURNAL
 from core.errors import ConfigError
-from perception.pipeline import make_scorer
+from perception.pipeline import make_rect_detector, make_scorer
 
 
 def _scene_from_json(data: dict[str, Any]) -> SceneScore:
@@ -44,7 +44,7 @@ def run_suite(
     workers: int,
     root: Path = Path("runs"),
     on_scene: Callable[[dict[str, Any], int, int], None] | None = None,
-    scorer: str | None = None,
+    method: GraspMethod = GRASP_METHOD,
     record: bool = False,
     engine: SceneEngine | None = None,
     resume: Path | None = None,
@@ -59,21 +59,25 @@ def run_suite(
             run that was asked for something else (all checked before any scene starts).
     """
     for robot in robots:
-        config = suite.config_for(robot, scorer)  # every config problem shows before the first scene
+        config = suite.config_for(robot, method)  # every config problem shows before the first scene
         make_scorer(config.perception)  # so do missing scorer weights
+        make_rect_detector(config.perception)  # and missing detector weights
     seeds = suite.seeds[: scenes or len(suite.seeds)]
     if scenes and scenes > len(suite.seeds):
         raise ConfigError(suite.path, "seeds", f"{scenes} scenes asked, the suite lists {len(suite.seeds)}")
-    manifest = {"suite": suite.name, "robots": list(robots), "seeds": list(seeds), "scorer": scorer}
+    manifest: dict[str, Any] = {"suite": suite.name, "robots": list(robots), "seeds": list(seeds)}
+    manifest["scorer"] = method.scorer
+    if method.detector is not None:  # runs from before the detector seam have no such key
+        manifest["detector"] = method.detector
     if resume is not None:
         out = resume
         check_manifest(out, manifest)
     else:
         stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        out = root / f"scenario-{suite.name}{'-' + scorer if scorer else ''}-{stamp}"
+        out = root / f"scenario-{suite.name}{method.suffix()}-{stamp}"
         out.mkdir(parents=True, exist_ok=True)
         (out / RUN_MANIFEST).write_text(json.dumps(manifest, indent=2), encoding="utf-8")
-    jobs = suite_jobs(suite, robots, seeds, out, scorer, record)
+    jobs = suite_jobs(suite, robots, seeds, out, method, record)
     results: list[dict[str, Any]] = []
 
     def on_row(result: dict[str, Any]) -> None:
@@ -98,7 +102,8 @@ def run_suite(
         "description": suite.description,
         "paper": suite.paper.model_dump() if suite.paper else None,
         "seeds": list(seeds),
-        "scorer": scorer or "config",
+        "scorer": method.scorer or "config",
+        "detector": method.detector or "config",
         "workers": workers,
         "engine": engine.name,
         "resumed_scenes": resumed,
@@ -113,7 +118,7 @@ def run_suite(
 
 
 def suite_jobs(
-    suite: Suite, robots: Sequence[str], seeds: Sequence[int], out: Path, scorer: str | None, record: bool
+    suite: Suite, robots: Sequence[str], seeds: Sequence[int], out: Path, method: GraspMethod, record: bool
 ) -> list[SceneJob]:
     """Every scene of the run, in the report's order (a fault suite: each seed once per fault)."""
     if suite.faults:
@@ -123,7 +128,7 @@ def suite_jobs(
                 robot,
                 seed,
                 str(out / robot / f"fault{i:02d}" / f"seed{seed:05d}"),
-                scorer,
+                method,
                 i,
                 record,
             )
@@ -132,7 +137,7 @@ def suite_jobs(
             for seed in seeds
         ]
     return [
-        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), scorer, None, record)
+        SceneJob(str(suite.path), robot, seed, str(out / robot / f"seed{seed:05d}"), method, None, record)
         for robot in robots
         for seed in seeds
     ]

@@ -84,6 +84,26 @@ class SuiteFile(StrictParams):
 
 
 @dataclass(frozen=True)
+class GraspMethod:
+    """What a comparison run puts in every robot's perception in place of its config's: the
+    grasp scorer and the candidate detector (None keeps the config's)."""
+
+    scorer: str | None = None
+    detector: str | None = None
+
+    def overrides(self) -> dict[str, str]:
+        """The perception keys this method sets."""
+        return {k: v for k, v in (("scorer", self.scorer), ("detector", self.detector)) if v is not None}
+
+    def suffix(self) -> str:
+        """``-<detector>-<scorer>`` for a run's folder name, of what is set."""
+        return "".join(f"-{v}" for v in (self.detector, self.scorer) if v is not None)
+
+
+GRASP_METHOD = GraspMethod()  # the configs' own
+
+
+@dataclass(frozen=True)
 class Suite:
     """A validated suite.
 
@@ -109,9 +129,11 @@ class Suite:
     robot_scene: dict[str, dict[str, Any]]
     faults: tuple[FaultSpec, ...] = ()
 
-    def config_for(self, robot: str, scorer: str | None = None, fault: FaultSpec | None = None) -> CellConfig:
+    def config_for(
+        self, robot: str, method: GraspMethod = GRASP_METHOD, fault: FaultSpec | None = None
+    ) -> CellConfig:
         """The robot's sim config with this suite's scene, objects and camera applied (and
-        ``scorer`` replacing the config's grasp scorer, for comparisons).
+        ``method`` replacing the config's grasp scorer or detector, for comparisons).
 
         Raises:
             ConfigError: Unknown robot, or the robot's config is not a sim cell.
@@ -140,9 +162,12 @@ class Suite:
             update={"enabled": bus_loss, "listen": ("tcp/127.0.0.1:0",), "subscriber_wait_s": 0.0}
         )
         perception = base.perception
-        if scorer is not None:
+        if method.overrides():
             perception = validate_params(
-                PerceptionParams, {**perception.model_dump(), "scorer": scorer}, base.path, ("perception",)
+                PerceptionParams,
+                {**perception.model_dump(), **method.overrides()},
+                base.path,
+                ("perception",),
             )
         faults = (fault,) if fault is not None else ()
         return dataclasses.replace(base, drivers=drivers, bus=bus, perception=perception, faults=faults)

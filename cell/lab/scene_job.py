@@ -1,4 +1,4 @@
-"""One scene, one function: ``(suite, robot, seed, scorer) -> metric row``, with the scene's
+"""One scene, one function: ``(suite, robot, seed, grasp method) -> metric row``, with the scene's
 artefacts (its session folder: journal, config snapshot, detection images, page, recording) in
 the run folder. Every engine (the local process pool, Ray) calls the same :func:`run_scene_job`;
 a resumed run scores a finished scene's folder with :func:`scene_row` instead of running it again.
@@ -20,7 +20,7 @@ from cell.executive.controller import CellFault
 from cell.journal import read_journal, read_journal_checked
 from cell.lab.fault_score import fault_row
 from cell.lab.scenario_score import score_scene
-from cell.lab.scenario_suite import load_suite
+from cell.lab.scenario_suite import GRASP_METHOD, GraspMethod, load_suite
 from cell.session import JOURNAL
 from cell.session_page import write_session_page
 from core.errors import CellError
@@ -36,7 +36,7 @@ class SceneJob:
     robot: str
     seed: int
     folder: str
-    scorer: str | None = None
+    method: GraspMethod = GRASP_METHOD  # the scorer and detector, where a run replaces the configs'
     fault: int | None = None  # a fault suite: which of its faults this scene injects
     record: bool = False  # write the scene's session.rrd (cell.recording)
 
@@ -80,7 +80,7 @@ def run_scene_job(job: SceneJob) -> dict[str, Any]:
 
     suite = load_suite(job.suite_path)
     fault = suite.faults[job.fault] if job.fault is not None else None
-    config = suite.config_for(job.robot, job.scorer, fault)
+    config = suite.config_for(job.robot, job.method, fault)
     shutil.rmtree(job.folder, ignore_errors=True)
     error = ""
     try:

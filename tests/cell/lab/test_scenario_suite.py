@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from cell.hardware import build_drivers, connected
-from cell.lab.scenario_suite import load_suite
+from cell.lab.scenario_suite import GraspMethod, load_suite
 from core.errors import ConfigError
 from drivers.sim import SimKinectCamera, SimWorld, generate_scene
 from tests.conftest import REPO
@@ -130,3 +130,16 @@ def test_a_users_own_mesh_and_urdf_spawn_at_their_declared_size(tmp_path: Path) 
     # A cube of edge s has a longest extent s (axis-aligned) to s * sqrt(3) (any rotation).
     assert all(0.035 < e < 0.05 * np.sqrt(3) + 0.01 for e in extents), extents
     assert visible >= 3
+
+
+def test_a_grasp_method_replaces_the_configs_scorer_and_detector() -> None:
+    suite = load_suite(SUITES / "single.yaml")
+    own = suite.config_for("ur5").perception
+    assert own.detector == "analytic"
+    config = suite.config_for("ur5", GraspMethod(scorer="heuristic", detector="grpn"))
+    assert (config.perception.scorer, config.perception.detector) == ("heuristic", "grpn")
+    assert suite.config_for("ur5", GraspMethod(detector="regression")).perception.scorer == own.scorer
+    assert GraspMethod(scorer="cnn", detector="grpn").suffix() == "-grpn-cnn"
+    assert GraspMethod().suffix() == "" and GraspMethod().overrides() == {}
+    with pytest.raises(ConfigError, match="perception"):
+        suite.config_for("ur5", GraspMethod(detector="yolo"))
