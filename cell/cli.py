@@ -36,6 +36,7 @@ from cell.commands import (
 )
 from cell.config import CELL_ID, load_config
 from cell.executive.commands import command_names
+from cell.lab.detector_tools import cmd_evaluate
 from cell.lab.sim_tools import (
     cmd_bench_motion,
     cmd_bench_perception,
@@ -43,7 +44,6 @@ from cell.lab.sim_tools import (
     cmd_coverage,
     cmd_dataset,
     cmd_detect,
-    cmd_evaluate,
     cmd_motion_demo,
     cmd_record,
     cmd_world_show,

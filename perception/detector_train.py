@@ -84,15 +84,20 @@ def windows(scenes: SceneSet, background: BackgroundModel) -> WindowSet:
 
 
 def crops(scenes: SceneSet, background: BackgroundModel, params: PerceptionParams) -> CropSet:
-    """One sample per object region with a held rectangle centred on it (the first such)."""
+    """One sample per object region with a held rectangle centred on it (the first such), the
+    highest region of each scene first, as the cell takes them. Regions are found inside the
+    pick bin's image box (the cell looks inside the bin's outline, nearly the same area)."""
     box = scenes.bin_box
+    frame0 = scenes.frames[0]
+    roi = np.zeros((frame0.intrinsics.height, frame0.intrinsics.width), bool)
+    roi[box[1] : box[3], box[0] : box[2]] = True
     fulls, scene, centres, labels = [], [], [], []
     for i, frame in enumerate(scenes.frames):
         fulls.append(rgd(frame, background.depth, box).astype(np.float16))
-        regions, label_image, _ = object_regions(frame, background, params)
+        regions, label_image, _ = object_regions(frame, background, params, roi)
         mine = np.nonzero((scenes.rect_scene == i) & scenes.held)[0]
         on = {int(label_image[round(r[1]), round(r[0])]): r for r in scenes.rects[mine[::-1]].tolist()}
-        for region in regions:
+        for region in sorted(regions, key=lambda r: -r.height):
             if region.label in on:
                 scene.append(i)
                 centres.append(region.centroid)
@@ -196,10 +201,15 @@ def regression_hits(net: nn.Module, data: CropSet) -> tuple[npt.NDArray[np.bool_
             transform = crop_transform(centre, 0.0, regression.CROP_SIDE_PX, regression.INPUT_PX)
             frame_rect = regression.from_crop(rect, transform, data.origin)
             crop_hits[i] = bool(matches(frame_rect, scenes.positives(data.scene[i]))[0])
+    # Per scene, its first crop (the highest region's); a scene without one is a miss, as a GRPN
+    # scene without a proposal is.
     first: dict[int, int] = {}
     for i, s in enumerate(data.scene):
-        first.setdefault(s, i)  # crops are in region order: the highest region first
-    return crop_hits, crop_hits[sorted(first.values())]
+        first.setdefault(s, i)
+    scene_hits = np.array(
+        [bool(crop_hits[first[s]]) if s in first else False for s in range(len(scenes.frames))]
+    )
+    return crop_hits, scene_hits
 
 
 def train_detector(
@@ -228,6 +238,8 @@ def train_detector(
     else:
         sets = {k: crops(v, background, params) for k, v in splits.items()}
         samples = len(sets["train"].scene)
+    if samples == 0:
+        raise ValueError(f"{data}: no training samples for the {model} detector")
     curves: dict[str, list[float]] = {"train_loss": [], "val_metric": []}
     best: tuple[float, dict[str, torch.Tensor], int] = (-1.0, {}, 0)
     started = time.perf_counter()
@@ -255,7 +267,7 @@ def train_detector(
         row = {"train_loss": total / samples, "val_metric": val}
         for k, v in row.items():
             curves[k].append(v)
-        if val > best[0]:
+        if val > best[0] or (epoch == epochs and not best[1]):  # no validation scene: the last epoch
             best = (val, {k: v.clone() for k, v in net.state_dict().items()}, epoch)
         if on_epoch is not None:
             on_epoch(epoch, row)

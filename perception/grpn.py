@@ -22,7 +22,7 @@ from torch import nn
 from perception.rotated import angle_error, nms, pairwise_iou
 
 FloatArray = npt.NDArray[np.float64]
-ARCHITECTURE = "seed003-grpn-v1"
+ARCHITECTURE = "seed003-grpn-v2"  # v2: anchors on the cells' receptive-field centres
 SCALE = 2.0  # the window is seen at half resolution
 STRIDE = 4  # feature cell size in window pixels (8 frame pixels)
 MULTIPLE = int(STRIDE * SCALE * 2)  # window sizes are multiples of this [frame px]
@@ -72,7 +72,8 @@ def feature_size(height: int, width: int) -> tuple[int, int]:
 def anchors(rows: int, columns: int) -> FloatArray:
     """(rows * columns * ANCHORS, 5) anchor boxes in window pixels, in the head's order."""
     v, u = np.meshgrid(np.arange(rows), np.arange(columns), indexing="ij")
-    centres = np.stack([(u.ravel() + 0.5) * STRIDE - 0.5, (v.ravel() + 0.5) * STRIDE - 0.5], axis=1)
+    # Two stride-2 convolutions (3 x 3, padding 1) centre feature cell c on window pixel 4 c.
+    centres = np.stack([u.ravel() * STRIDE, v.ravel() * STRIDE], axis=1).astype(np.float64)
     shapes = np.array([(opening, FINGER, angle) for angle in ANGLES for opening in OPENINGS])
     out = np.empty((len(centres), ANCHORS, 5))
     out[:, :, :2] = centres[:, None, :]

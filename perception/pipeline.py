@@ -200,7 +200,8 @@ class GraspDetector:
         self.hand = hand
         self.gripper = GripperGeometry.of(hand, params.grasp)
         self.fit = HandFit(hand, params.grasp, BinBounds.of(pick_bin) if pick_bin is not None else None)
-        self.scorer = scorer or make_scorer(params)
+        # A learned detector scores its own rectangles: the configured scorer (and its network) waits.
+        self.scorer = scorer or (make_scorer(params) if params.detector == "analytic" else HeuristicScorer())
         self.rect_detector = make_rect_detector(params)
         self.pick_bin = pick_bin
         self.roi: npt.NDArray[np.bool_] | None = None  # (H, W): only here can objects be (the pick bin)
@@ -264,7 +265,7 @@ class GraspDetector:
             rects = rects + more
         lap("second_pass")
         if not valid:
-            reason = "no candidate grasps" if not rects else "no candidate passed validation"
+            reason = "no candidate grasps" if not rects and not off else "no candidate passed validation"
             return Detection([], rejected, regions, reason, timings)
         if learned is None:
             scores = self.scorer.score(frame, [v.rect for v in valid], by_label)

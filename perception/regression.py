@@ -19,7 +19,7 @@ from torch import nn
 from perception.rgd import Image, crop, crop_transform, map_rects
 
 FloatArray = npt.NDArray[np.float64]
-ARCHITECTURE = "seed004-regression-v1"
+ARCHITECTURE = "seed004-regression-v2"  # v2: dropout before the output layer only
 INPUT_PX = 224  # the seed's crop
 CROP_SIDE_PX = 112.0  # frame pixels the crop shows (about 15 cm at the UR5 cell's bin)
 
@@ -27,7 +27,11 @@ CROP_SIDE_PX = 112.0  # frame pixels the crop shows (about 15 cm at the UR5 cell
 class GraspRegressionNet(nn.Module):
     """AlexNet's shape at a third of its width: conv 11x11/4 (24), pool, conv 5x5 (48), pool, conv
     3x3 (64, 64, 48), pool, each conv with batch norm (trained from scratch, no ImageNet start)
-    -> fc 256, 256 (dropout 0.5) -> 6. About 55 M multiply-adds per crop."""
+    -> fc 256, 256 -> dropout 0.5 -> 6. About 64 M multiply-adds per crop.
+
+    Dropout feeds the linear output layer only: dropout before a ReLU layer (AlexNet's place)
+    shifts a regression's mean between training and inference (measured: the regressed centres
+    sat 7-10 frame pixels up and left of their labels on every split)."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -53,7 +57,6 @@ class GraspRegressionNet(nn.Module):
             nn.Flatten(),
             nn.Linear(48 * 6 * 6, 256),
             nn.ReLU(),
-            nn.Dropout(0.5),
             nn.Linear(256, 256),
             nn.ReLU(),
             nn.Dropout(0.5),

@@ -52,7 +52,8 @@ def rgd(frame: RGBDFrame, background_depth: npt.NDArray[np.float32], box: tuple[
 @dataclass(frozen=True)
 class Window:
     """An image area ``(u0, v0)`` + ``(width, height)`` [px] seen at ``1 / scale`` resolution:
-    frame pixel (u, v) is window pixel ((u - u0) / scale, (v - v0) / scale)."""
+    frame pixel (u, v) is window pixel ((u - u0 + 0.5) / scale - 0.5, (v - v0 + 0.5) / scale - 0.5),
+    pixel centres mapped as area averaging (``cv2.INTER_AREA``) maps them."""
 
     u0: int
     v0: int
@@ -86,16 +87,16 @@ class Window:
     def to_window(self, rects: FloatArray) -> FloatArray:
         """Frame rectangles (N, 5) in the window's pixels."""
         out = np.array(rects, dtype=np.float64).reshape(-1, 5)
-        out[:, 0] = (out[:, 0] - self.u0) / self.scale
-        out[:, 1] = (out[:, 1] - self.v0) / self.scale
+        out[:, 0] = (out[:, 0] - self.u0 + 0.5) / self.scale - 0.5
+        out[:, 1] = (out[:, 1] - self.v0 + 0.5) / self.scale - 0.5
         out[:, 2:4] /= self.scale
         return out
 
     def to_frame(self, rects: FloatArray) -> FloatArray:
         """Window rectangles (N, 5) in the frame's pixels."""
         out = np.array(rects, dtype=np.float64).reshape(-1, 5)
-        out[:, 0] = out[:, 0] * self.scale + self.u0
-        out[:, 1] = out[:, 1] * self.scale + self.v0
+        out[:, 0] = (out[:, 0] + 0.5) * self.scale - 0.5 + self.u0
+        out[:, 1] = (out[:, 1] + 0.5) * self.scale - 0.5 + self.v0
         out[:, 2:4] *= self.scale
         return out
 

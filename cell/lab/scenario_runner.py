@@ -66,9 +66,8 @@ def run_suite(
     if scenes and scenes > len(suite.seeds):
         raise ConfigError(suite.path, "seeds", f"{scenes} scenes asked, the suite lists {len(suite.seeds)}")
     manifest: dict[str, Any] = {"suite": suite.name, "robots": list(robots), "seeds": list(seeds)}
-    manifest["scorer"] = method.scorer
-    if method.detector is not None:  # runs from before the detector seam have no such key
-        manifest["detector"] = method.detector
+    # A run from before the detector seam has no "detector": it reads as None, the configs' own.
+    manifest.update(scorer=method.scorer, detector=method.detector)
     if resume is not None:
         out = resume
         check_manifest(out, manifest)

@@ -116,7 +116,7 @@ def test_missing_or_foreign_weights_fail_when_the_detector_is_built(tmp_path: Pa
             GraspDetector(params, background, HAND)
     foreign = tmp_path / "foreign.pt"
     torch.save({"architecture": "seed000-cnn-v1", "state_dict": {}}, foreign)
-    with pytest.raises(ModelError, match="not 'seed003-grpn-v1'"):
+    with pytest.raises(ModelError, match="not 'seed003-grpn-v2'"):
         load_detector("grpn", foreign)
     # The analytic pipeline needs no network.
     assert GraspDetector(PerceptionParams(scorer="heuristic"), background, HAND).rect_detector is None
