@@ -13,6 +13,7 @@ import urllib.parse
 from pathlib import Path
 
 from cell.recording import RECORDING, require_rerun
+from cell.signals import handling
 from core.errors import ConfigError
 
 LOOPBACK = "127.0.0.1"
@@ -74,12 +75,10 @@ def replay(session: Path, web: bool, port: int, grpc_port: int) -> int:
     if web:
         print(f"web viewer: {viewer_url(port, grpc_port)} (Ctrl-C to stop)", flush=True)
     viewer = subprocess.Popen(viewer_command(path, web, port, grpc_port))
-    previous = signal.signal(signal.SIGTERM, lambda *_: viewer.terminate())  # the viewer goes with us
-    try:
-        return viewer.wait()
-    except KeyboardInterrupt:
-        viewer.terminate()
-        viewer.wait()
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    with handling((signal.SIGTERM,), lambda *_: viewer.terminate()):  # the viewer goes with us
+        try:
+            return viewer.wait()
+        except KeyboardInterrupt:
+            viewer.terminate()
+            viewer.wait()
+            return 130

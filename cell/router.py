@@ -9,7 +9,6 @@ instead: the cells cannot tell the difference.
 
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 import types
@@ -20,6 +19,7 @@ import zenoh
 
 from cell.bus import PEER_LISTEN, BusParams, exposure_warning, with_endpoints
 from cell.monitor import cell_of
+from cell.signals import SIGNALS, handling
 from core.errors import DriverError
 
 CELL_KEYS = "pickcell/*"
@@ -63,15 +63,13 @@ def run_router(
     def on_signal(signum: int, frame: types.FrameType | None) -> None:
         stop.set()
 
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    cells = session.liveliness().declare_subscriber(f"{CELL_KEYS}/alive", announce, history=True)
-    try:
-        endpoints = " ".join(f"--connect {e}" for e in listen)
-        print(f"router on {list(listen)}: cells, monitors and cell cmd join with {endpoints}", flush=True)
-        stop.wait(duration_s)
-    finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        cells.undeclare()
-        session.close()
+    with handling(SIGNALS, on_signal):
+        cells = session.liveliness().declare_subscriber(f"{CELL_KEYS}/alive", announce, history=True)
+        try:
+            endpoints = " ".join(f"--connect {e}" for e in listen)
+            print(f"router on {list(listen)}: cells, monitors and cell cmd join with {endpoints}", flush=True)
+            stop.wait(duration_s)
+        finally:
+            cells.undeclare()
+            session.close()
     return 0

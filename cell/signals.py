@@ -18,6 +18,18 @@ from types import FrameType
 from typing import Any
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+Handler = Callable[[int, FrameType | None], Any]
+
+
+@contextlib.contextmanager
+def handling(signals: tuple[signal.Signals, ...], handler: Handler) -> Iterator[None]:
+    """``handler`` for ``signals`` within the block, the handlers from before it after it."""
+    previous = {sig: signal.signal(sig, handler) for sig in signals}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 class SignalLatch:

@@ -20,6 +20,7 @@ import sys
 import types
 from pathlib import Path
 
+from cell.signals import handling
 from core.errors import CellError
 
 RAY_PORT = 26379  # inside the namespace: nothing else listens there
@@ -90,16 +91,13 @@ def run_in_loopback_namespace(command: str, num_cpus: int) -> int:
         terminated = True
         proc.kill()
 
-    previous = signal.signal(signal.SIGTERM, on_term)
-    try:
+    with handling((signal.SIGTERM,), on_term):
         while True:
             try:
                 code = proc.wait()
                 break
             except KeyboardInterrupt:
                 continue
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     if terminated:
         return 128 + signal.SIGTERM
     return 128 - code if code < 0 else code
