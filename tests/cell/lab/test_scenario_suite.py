@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 from pathlib import Path
 
 import numpy as np
@@ -143,3 +144,16 @@ def test_a_grasp_method_replaces_the_configs_scorer_and_detector() -> None:
     assert GraspMethod().suffix() == "" and GraspMethod().overrides() == {}
     with pytest.raises(ConfigError, match="perception"):
         suite.config_for("ur5", GraspMethod(detector="yolo"))
+
+
+def test_a_resumed_run_must_ask_for_the_detector_it_ran_with(tmp_path: Path) -> None:
+    from cell.lab.scenario_runner import RUN_MANIFEST, check_manifest
+
+    asked = {"suite": "single", "robots": ["ur5"], "seeds": [1], "scorer": None, "detector": None}
+    (tmp_path / RUN_MANIFEST).write_text(json.dumps({**asked, "detector": "grpn"}))
+    with pytest.raises(ConfigError, match="detector"):
+        check_manifest(tmp_path, asked)
+    check_manifest(tmp_path, {**asked, "detector": "grpn"})
+    # A run from before the detector seam has no such key: it ran with the configs' detector.
+    (tmp_path / RUN_MANIFEST).write_text(json.dumps({k: v for k, v in asked.items() if k != "detector"}))
+    check_manifest(tmp_path, asked)
