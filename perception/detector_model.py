@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from perception import grpn, regression
-from perception.model import ModelError
+from perception.model import ModelError, load_once
 
 NetworkName = Literal["grpn", "regression"]
 DATA = Path(__file__).parent / "data"
@@ -72,14 +72,6 @@ def load_detector(name: NetworkName, path: Path | None = None) -> DetectorModel:
     return DetectorModel(name, net, dict(blob.get("card", {})))
 
 
-_LOADED: dict[tuple[str, str, float], DetectorModel] = {}
-
-
 def load_detector_cached(name: NetworkName, path: Path | None = None) -> DetectorModel:
-    """:func:`load_detector`, once per file version in a process (a retrained file, with a new
-    modification time, is loaded afresh)."""
-    path = path or DEFAULT_DETECTOR_WEIGHTS[name]
-    key = (name, str(path.resolve()), path.stat().st_mtime if path.is_file() else -1.0)
-    if key not in _LOADED:
-        _LOADED[key] = load_detector(name, path)
-    return _LOADED[key]
+    """:func:`load_detector`, once per file version in a process (:func:`perception.model.load_once`)."""
+    return load_once(name, path or DEFAULT_DETECTOR_WEIGHTS[name], lambda p: load_detector(name, p))

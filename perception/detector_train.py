@@ -40,7 +40,7 @@ from perception.pipeline import PerceptionParams, object_regions
 from perception.rect_data import SceneSet, load_background, load_scenes
 from perception.rgd import Image, Window, crop_transform, map_rects, rgd
 from perception.rotated import matches
-from perception.train import seed_everything
+from perception.train import plot_learning_curves, seed_everything
 
 FloatArray = npt.NDArray[np.float64]
 EPOCHS: dict[str, int] = {"grpn": 30, "regression": 24}
@@ -275,12 +275,28 @@ def train_detector(
     card = _card(model, net, sets, splits, data, seed, epochs, best, curves, time.perf_counter() - started)
     save_detector(out, model, net, card)
     out.with_suffix(".json").write_text(json.dumps(card, indent=2), encoding="utf-8")
-    _plot(curves, out.with_suffix(".png"), model)
+    plot_learning_curves(
+        out.with_suffix(".png"),
+        curves["train_loss"],
+        f"{model} training loss",
+        {"validation (unseen objects)": curves["val_metric"]},
+        "rectangle metric, top-ranked per scene",
+    )
     return card
 
 
+def _hits(
+    model: NetworkName, net: nn.Module, data: Any
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_] | None]:
+    """Per scene whether the top rectangle meets the metric, and per crop (regression; else None)."""
+    if model == "grpn":
+        return grpn_scene_hits(net, data), None
+    crop_hits, scene_hits = regression_hits(net, data)
+    return scene_hits, crop_hits
+
+
 def _scene_metric(model: NetworkName, net: nn.Module, data: Any) -> float:
-    hits = grpn_scene_hits(net, data) if model == "grpn" else regression_hits(net, data)[1]
+    hits, _ = _hits(model, net, data)
     return float(hits.mean()) if len(hits) else float("nan")
 
 
@@ -296,8 +312,7 @@ def _card(
     curves: dict[str, list[float]],
     seconds: float,
 ) -> dict[str, Any]:
-    test = sets["test"]
-    scene_hits = grpn_scene_hits(net, test) if model == "grpn" else regression_hits(net, test)[1]
+    scene_hits, crop_hits = _hits(model, net, sets["test"])
     card: dict[str, Any] = {
         "model": model,
         "seed_paper": "003 (GRPN, rotated anchors)" if model == "grpn" else "004 (rectangle regression)",
@@ -323,29 +338,8 @@ def _card(
         "test_scene_hits": int(scene_hits.sum()),
         "curves": curves,
     }
-    if model == "regression":
-        crop_hits, _ = regression_hits(net, test)
+    if crop_hits is not None:
         card["samples"] = {k: len(v.scene) for k, v in sets.items()}
         card["test_crop_metric"] = float(crop_hits.mean()) if len(crop_hits) else None
         card["test_crops"] = len(crop_hits)
     return card
-
-
-def _plot(curves: dict[str, list[float]], path: Path, model: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    epochs = range(1, len(curves["train_loss"]) + 1)
-    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
-    a.plot(epochs, curves["train_loss"])
-    a.set_xlabel("epoch")
-    a.set_ylabel(f"{model} training loss")
-    b.plot(epochs, curves["val_metric"], label="validation (unseen objects)")
-    b.set_xlabel("epoch")
-    b.set_ylabel("rectangle metric, top-ranked per scene")
-    b.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)

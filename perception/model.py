@@ -9,9 +9,10 @@ mismatched or missing file fails when the scorer is built, never at the first pi
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -146,13 +147,21 @@ def _inference_graph(net: GraspCNN) -> Any:
         return None
 
 
-_LOADED: dict[tuple[str, float], TrainedModel] = {}
+T = TypeVar("T")
+_LOADED: dict[tuple[str, str, float], Any] = {}
+
+
+def load_once(kind: str, path: Path, load: Callable[[Path], T]) -> T:
+    """``load(path)``, once per file version in a process: the read-only network is shared by
+    every detector that asks for it; a rewritten file, with a new modification time, is loaded
+    afresh. ``kind`` keeps different loaders of one file apart."""
+    key = (kind, str(path.resolve()), path.stat().st_mtime if path.is_file() else -1.0)
+    if key not in _LOADED:
+        _LOADED[key] = load(path)
+    loaded: T = _LOADED[key]
+    return loaded
 
 
 def load_model_cached(path: Path = DEFAULT_WEIGHTS) -> TrainedModel:
-    """:func:`load_model`, once per file version in a process (detectors share the read-only
-    network; a retrained file, with a new modification time, is loaded afresh)."""
-    key = (str(path.resolve()), path.stat().st_mtime if path.is_file() else -1.0)
-    if key not in _LOADED:
-        _LOADED[key] = load_model(path)
-    return _LOADED[key]
+    """:func:`load_model`, once per file version in a process (:func:`load_once`)."""
+    return load_once("scorer", path, load_model)

@@ -16,7 +16,7 @@ import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, get_args
 
 import cv2
 import numpy as np
@@ -35,7 +35,7 @@ from perception.regions import find_regions
 from perception.rgd import bin_box, mask_box
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
 from perception.segmentation import SegmentationParams, edge_cut, foreground_box
-from perception.types import Detection, GraspPose, GraspRect, Region, Reject, Rejected
+from perception.types import Detection, DetectorInput, GraspPose, GraspRect, Region, Reject, Rejected
 from perception.validation import validate
 
 if TYPE_CHECKING:
@@ -43,7 +43,7 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 DetectorName = Literal["analytic", "grpn", "regression"]
-DETECTORS: tuple[DetectorName, ...] = ("analytic", "grpn", "regression")
+DETECTORS: tuple[DetectorName, ...] = get_args(DetectorName)
 MAX_FOREGROUND_FRACTION = 0.6  # more than this is a blocked camera or a stale background
 
 
@@ -103,12 +103,12 @@ def make_rect_detector(params: PerceptionParams) -> RectDetector | None:
     """
     if params.detector == "analytic":
         return None
-    from perception import rect_detectors  # torch only when asked for
+    from perception.rect_detectors import GrpnDetector, RegressionDetector  # torch only when asked for
 
     weights = Path(params.detector_weights) if params.detector_weights else None
-    return rect_detectors.make_rect_detector(
-        params.detector, weights, params.detector_top_k, params.regression_regions
-    )
+    if params.detector == "grpn":
+        return GrpnDetector(weights, params.detector_top_k)
+    return RegressionDetector(weights, params.regression_regions)
 
 
 def on_regions(
@@ -236,13 +236,12 @@ class GraspDetector:
         by_label = {r.label: r for r in regions}
         fx = frame.intrinsics.fx
         gripper, candidates = self.gripper, self.params.candidates
-        learned: FloatArray | None = None  # a learned detector's scores, in the order of ``rects``
+        learned = self.rect_detector is not None  # its rectangles carry the network's scores
         off: list[Rejected] = []
         if self.rect_detector is None:
             rects = frame_candidates(regions, labels, gripper, fx, candidates)
         else:
             rects, off = self._learned(frame, regions, labels)
-            learned = np.array([r.score for r in rects])
         lap("candidates")
         min_valid = self.params.min_valid_fraction
         # With the bin known in 3-D, depth that reads the empty bin is left to the 3-D check.
@@ -258,7 +257,7 @@ class GraspDetector:
         held = {v.rect.region for v in valid}
         hard = sorted((r for r in regions if r.label not in held), key=lambda r: -r.height)
         hard = hard[: candidates.second_pass_regions]
-        if hard and candidates.second_pass_density > 1.0 and learned is None:
+        if hard and candidates.second_pass_density > 1.0 and not learned:
             more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
             ok, no = validate(more, by_label, frame, gripper, self.fit, min_valid, static)
             valid, rejected = valid + ok, rejected + no
@@ -267,7 +266,7 @@ class GraspDetector:
         if not valid:
             reason = "no candidate grasps" if not rects and not off else "no candidate passed validation"
             return Detection([], rejected, regions, reason, timings)
-        if learned is None:
+        if not learned:
             scores = self.scorer.score(frame, [v.rect for v in valid], by_label)
         else:  # the network's own score, carried on the rectangle through validation
             scores = np.array([v.rect.score for v in valid])
@@ -298,7 +297,8 @@ class GraspDetector:
         """The learned detector's rectangles on their regions (the network's score on each) and
         the ones off every region."""
         assert self.rect_detector is not None
-        boxes, scores = self.rect_detector.propose(frame, self.background.depth, regions, self.bin_box(frame))
+        seen = DetectorInput(frame, self.background.depth, regions, self.bin_box(frame))
+        boxes, scores = self.rect_detector.propose(seen)
         top_depth = float(np.median([r.top_depth for r in regions]))
         finger_px = self.gripper.finger_width_m * frame.intrinsics.fx / top_depth
         return on_regions(boxes, scores, self.rect_detector.name, labels, finger_px)

@@ -8,18 +8,16 @@ pixel-to-world and planner. Only the proposals and their scores come from the ne
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from core import RGBDFrame
 from perception import grpn, regression
-from perception.detector_model import NetworkName, load_detector_cached
+from perception.detector_model import load_detector_cached
 from perception.rgd import Window, rgd
-from perception.types import Region
+from perception.types import DetectorInput
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -30,18 +28,16 @@ class RectDetector(Protocol):
 
     name: str
 
-    def propose(
-        self,
-        frame: RGBDFrame,
-        background_depth: npt.NDArray[np.float32],
-        regions: Sequence[Region],
-        box: tuple[int, int, int, int],
-    ) -> tuple[FloatArray, FloatArray]: ...
+    def propose(self, seen: DetectorInput) -> tuple[FloatArray, FloatArray]: ...
 
 
 class GrpnDetector:
     """Seed 003: rotated-anchor proposals over the pick bin's window, the best ``top_k`` after
-    rotated non-maximum suppression, scored by the network's P(grasp)."""
+    rotated non-maximum suppression, scored by the network's P(grasp).
+
+    Raises:
+        ModelError: Its weights are missing or do not fit (when built).
+    """
 
     name = "grpn"
 
@@ -49,24 +45,22 @@ class GrpnDetector:
         self.net = load_detector_cached("grpn", weights).net
         self.top_k = top_k
 
-    def propose(
-        self,
-        frame: RGBDFrame,
-        background_depth: npt.NDArray[np.float32],
-        regions: Sequence[Region],
-        box: tuple[int, int, int, int],
-    ) -> tuple[FloatArray, FloatArray]:
-        window = Window.around(
-            box, (frame.intrinsics.width, frame.intrinsics.height), grpn.MULTIPLE, grpn.SCALE
-        )
-        boxes, scores = grpn.propose(self.net, window.image(frame, background_depth), self.top_k)  # type: ignore[arg-type]
+    def propose(self, seen: DetectorInput) -> tuple[FloatArray, FloatArray]:
+        size = (seen.frame.intrinsics.width, seen.frame.intrinsics.height)
+        window = Window.around(seen.box, size, grpn.MULTIPLE, grpn.SCALE)
+        image = window.image(seen.frame, seen.background_depth)
+        boxes, scores = grpn.propose(self.net, image, self.top_k)  # type: ignore[arg-type]
         return window.to_frame(boxes), scores
 
 
 class RegressionDetector:
     """Seed 004: one regressed rectangle per object region, for the ``regions`` highest ones;
     the regression has no confidence, so the score is the region's rank (highest object first,
-    the order the thesis picks in)."""
+    the order the thesis picks in).
+
+    Raises:
+        ModelError: Its weights are missing or do not fit (when built).
+    """
 
     name = "regression"
 
@@ -74,25 +68,9 @@ class RegressionDetector:
         self.net = load_detector_cached("regression", weights).net
         self.regions = regions
 
-    def propose(
-        self,
-        frame: RGBDFrame,
-        background_depth: npt.NDArray[np.float32],
-        regions: Sequence[Region],
-        box: tuple[int, int, int, int],
-    ) -> tuple[FloatArray, FloatArray]:
-        chosen = sorted(regions, key=lambda r: -r.height)[: self.regions]
-        full = rgd(frame, background_depth, box)
-        rects = regression.regress(self.net, full, (box[0], box[1]), [r.centroid for r in chosen])  # type: ignore[arg-type]
+    def propose(self, seen: DetectorInput) -> tuple[FloatArray, FloatArray]:
+        chosen = sorted(seen.regions, key=lambda r: -r.height)[: self.regions]
+        full = rgd(seen.frame, seen.background_depth, seen.box)
+        origin = (seen.box[0], seen.box[1])
+        rects = regression.regress(self.net, full, origin, [r.centroid for r in chosen])  # type: ignore[arg-type]
         return rects, 1.0 - np.arange(len(chosen)) / max(len(chosen), 1)
-
-
-def make_rect_detector(name: NetworkName, weights: Path | None, top_k: int, regions: int) -> RectDetector:
-    """Detector ``name`` with its weights loaded (and checked) now.
-
-    Raises:
-        ModelError: The weights are missing or do not fit.
-    """
-    if name == "grpn":
-        return GrpnDetector(weights, top_k)
-    return RegressionDetector(weights, regions)

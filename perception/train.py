@@ -167,25 +167,29 @@ def train(
     card["data"].pop("config", None)
     save_model(out, net, mean, std, card)
     out.with_suffix(".json").write_text(json.dumps(card, indent=2), encoding="utf-8")
-    _plot(curves, out.with_suffix(".png"))
+    lines = {"train": curves["train_acc"], "validation (unseen objects)": curves["val_acc"]}
+    plot_learning_curves(out.with_suffix(".png"), curves["train_loss"], "training loss", lines, "accuracy")
     return card
 
 
-def _plot(curves: dict[str, list[float]], path: Path) -> None:
+def plot_learning_curves(
+    path: Path, loss: list[float], loss_label: str, lines: dict[str, list[float]], metric_label: str
+) -> None:
+    """Two panels per epoch: the training loss, and ``lines`` (legend label -> values) of a metric."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    epochs = range(1, len(curves["train_loss"]) + 1)
+    epochs = range(1, len(loss) + 1)
     fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
-    a.plot(epochs, curves["train_loss"])
+    a.plot(epochs, loss)
     a.set_xlabel("epoch")
-    a.set_ylabel("training loss")
-    b.plot(epochs, curves["train_acc"], label="train")
-    b.plot(epochs, curves["val_acc"], label="validation (unseen objects)")
+    a.set_ylabel(loss_label)
+    for label, values in lines.items():
+        b.plot(epochs, values, label=label)
     b.set_xlabel("epoch")
-    b.set_ylabel("accuracy")
+    b.set_ylabel(metric_label)
     b.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)

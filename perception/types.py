@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
+from core import RGBDFrame
 from core.gripper import grasp_frame
 
 FloatArray = npt.NDArray[np.float64]
@@ -158,3 +160,20 @@ class Detection:
     regions: list[Region]
     reason: str = ""
     timings_ms: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class DetectorInput:
+    """What a learned rectangle detector is given of a frame.
+
+    Attributes:
+        frame: The frame.
+        background_depth: (H, W) the empty bin's depth [m], NaN where unknown.
+        regions: The frame's object regions.
+        box: The pick bin's image box (u0, v0, u1, v1) [px], ``u1`` and ``v1`` exclusive.
+    """
+
+    frame: RGBDFrame
+    background_depth: npt.NDArray[np.float32]
+    regions: Sequence[Region]
+    box: tuple[int, int, int, int]

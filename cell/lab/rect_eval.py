@@ -82,7 +82,7 @@ async def evaluate(
     latency: dict[str, list[float]] = {name: [] for name in detectors}
     try:
         for i, seed in enumerate(test.seeds.tolist()):
-            if not seed >= SEED_BASE["test"]:
+            if seed < SEED_BASE["test"]:
                 raise ValueError(f"{data}: scene seed {seed} is not a test seed")
             generate_scene(world, seed, "pile", objects)
             camera.reseed(seed)
@@ -90,8 +90,9 @@ async def evaluate(
             if not np.array_equal(np.nan_to_num(frame.depth), np.nan_to_num(test.frames[i].depth)):
                 raise ValueError(f"test scene {seed}: the frame differs from the dataset's (another config?)")
             truth = test.positives(i)
+            roi = pick_bin_roi(layout, frame)
             for name, detector in by_name.items():
-                detector.roi = pick_bin_roi(layout, frame)
+                detector.roi = roi
                 detection = detector.detect(frame)
                 latency[name].append(sum(detection.timings_ms.values()))
                 if not detection.grasps:
