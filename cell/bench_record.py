@@ -1,104 +1,140 @@
 """``cell bench record``: what ``--record`` costs — wall time per scene with and without the
 recording, and the recording's size per attempt.
 
-The same seeded sim scenes run unrecorded and recorded, alternating which goes first in each
-repeat, so drift of the machine's speed falls on both; the figure is the median over the pairs
-(a scene recorded against the same scene unrecorded in the same repeat) of their wall-time ratio,
-with the ratio of the totals beside it.
+Each seeded sim scene runs unrecorded and recorded back to back, turning which goes first from
+pair to pair, so drift of the machine's speed falls on both halves of a pair alike; the
+figure is the median over the pairs of their wall-time ratio, with a bootstrap 95 % interval
+of that median and the ratio of the totals beside it. With ``--baseline`` each scene also runs
+unrecorded a second time in the same block: that A/A pair's figure says how far apart two
+identical runs land on this machine.
 """
 
 from __future__ import annotations
 
+import random
 import statistics
 import tempfile
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cell.config import load_config
-from cell.recording import RECORDING, require_rerun
+from cell.config import CellConfig, load_config
+from cell.recording import RECORDING, RecordingCost, require_rerun
+
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0  # the interval is reproducible from the pairs
 
 
-@dataclass
-class SceneRuns:
-    """One pass over the seeds: each scene's wall time [s], attempts and recorder CPU [s]."""
+@dataclass(frozen=True)
+class SceneRun:
+    """One seeded one-scene session: its wall time [s], attempts, and what its recording cost."""
 
-    walls: list[float] = field(default_factory=list)
-    attempts: list[int] = field(default_factory=list)
-    recorder_cpu: list[float] = field(default_factory=list)
-    size: int = 0  # the recordings' bytes in all
+    wall_s: float
+    attempts: int
+    cost: RecordingCost | None
+    size: int  # the recording's bytes (0 unrecorded)
 
 
-def _scene_walls(config_path: Path, seeds: list[int], objects: int, record: bool) -> SceneRuns:
-    """Run each seeded one-scene session once, unrecorded or recorded."""
+def _scene(config: CellConfig, root: Path, seed: int, objects: int, record: bool) -> SceneRun:
+    """Run the seeded one-scene session once, unrecorded or recorded."""
     from cell.lab.scenario import sim_stage
     from cell.run import run_session
 
-    config = load_config(config_path)
-    runs = SceneRuns()
-    with tempfile.TemporaryDirectory() as root:
-        for seed in seeds:
-            started = time.perf_counter()
-            result = run_session(
-                config, 1, seed, None, Path(root), objects=objects, stage=sim_stage, record=record
-            )
-            runs.walls.append(time.perf_counter() - started)
-            runs.attempts.append(result.metrics.attempts)
-            if record:
-                runs.size += (result.folder / RECORDING).stat().st_size
-                runs.recorder_cpu.append(result.recorder_cpu_s or 0.0)
-    return runs
+    started = time.perf_counter()
+    result = run_session(config, 1, seed, None, root, objects=objects, stage=sim_stage, record=record)
+    wall = time.perf_counter() - started
+    size = (result.folder / RECORDING).stat().st_size if record else 0
+    return SceneRun(wall, result.metrics.attempts, result.recording_cost, size)
 
 
-def bench_record(config_path: Path, scenes: int, objects: int, repeats: int, seed: int) -> dict[str, Any]:
-    """Median wall time per scene unrecorded and recorded, their ratio, bytes per attempt.
+def median_interval(values: list[float]) -> tuple[float, float]:
+    """Bootstrap 95 % percentile interval of the median of ``values`` (seeded: reproducible)."""
+    rng = random.Random(BOOTSTRAP_SEED)
+    medians = sorted(
+        statistics.median(rng.choices(values, k=len(values))) for _ in range(BOOTSTRAP_RESAMPLES)
+    )
+    return medians[int(0.025 * BOOTSTRAP_RESAMPLES)], medians[int(0.975 * BOOTSTRAP_RESAMPLES) - 1]
+
+
+def _overhead(plain: list[float], other: list[float]) -> dict[str, Any]:
+    """The pairs' wall-time ratios as overheads: median, its interval, the totals' ratio."""
+    ratios = [o / p for p, o in zip(plain, other, strict=True)]
+    low, high = median_interval(ratios)
+    return {
+        "overhead_median_of_pairs": round(statistics.median(ratios) - 1.0, 4),
+        "overhead_median_ci95": [round(low - 1.0, 4), round(high - 1.0, 4)],
+        "overhead_of_totals": round(sum(other) / sum(plain) - 1.0, 4),
+        "pair_ratios": [round(x, 3) for x in ratios],
+    }
+
+
+def bench_record(
+    config_path: Path,
+    scenes: int,
+    objects: int,
+    repeats: int,
+    seed: int,
+    baseline: bool = False,
+    on_pair: Callable[[int, int, float], None] | None = None,
+) -> dict[str, Any]:
+    """Median wall time per scene unrecorded and recorded, their ratio, bytes per attempt;
+    ``on_pair(done, total, ratio)`` after each pair (progress).
 
     Raises:
         CellError: Rerun is not installed.
     """
     require_rerun()
+    config = load_config(config_path)
     seeds = list(range(seed, seed + scenes))
-    plain: list[float] = []
-    recorded: list[float] = []
-    plain_attempts: list[int] = []
-    recorded_attempts: list[int] = []
-    recorder_cpu: list[float] = []
-    size = 0
-    _scene_walls(config_path, seeds[:1], objects, record=True)  # warm-up: imports, CNN weights, caches
-    for repeat in range(repeats):
-        order = (False, True) if repeat % 2 == 0 else (True, False)
-        for record in order:
-            runs = _scene_walls(config_path, seeds, objects, record)
-            (recorded if record else plain).extend(runs.walls)
-            (recorded_attempts if record else plain_attempts).extend(runs.attempts)
-            recorder_cpu.extend(runs.recorder_cpu)
-            size += runs.size
-    attempts = sum(recorded_attempts)
-    # Each recorded scene against the same scene unrecorded in the same repeat: the pairs' ratios.
-    ratios = [r / p for p, r in zip(plain, recorded, strict=True)]
-    return {
+    plain: list[SceneRun] = []
+    recorded: list[SceneRun] = []
+    again: list[SceneRun] = []  # --baseline: the same scene unrecorded a second time
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        _scene(config, root, seeds[0], objects, record=True)  # warm-up: imports, CNN weights, caches
+        runs = {"plain": plain, "recorded": recorded, "again": again}
+        kinds = list(runs) if baseline else ["plain", "recorded"]
+        for pair, (_, s) in enumerate((r, s) for r in range(repeats) for s in seeds):
+            shift = pair % len(kinds)  # each kind runs first, second (, third) equally often
+            for kind in kinds[shift:] + kinds[:shift]:
+                runs[kind].append(_scene(config, root, s, objects, record=kind == "recorded"))
+            if on_pair is not None:
+                on_pair(pair + 1, repeats * scenes, recorded[-1].wall_s / plain[-1].wall_s)
+    costs = [r.cost for r in recorded if r.cost is not None]
+    walls = [r.wall_s for r in recorded]
+    attempts = sum(r.attempts for r in recorded)
+    size = sum(r.size for r in recorded)
+    report: dict[str, Any] = {
         "benchmark": "record",
         "config": str(config_path),
         "scenes": scenes,
         "objects": objects,
         "repeats": repeats,
+        "pairs": len(recorded),
         "scene_wall_s_median": {
-            "unrecorded": round(statistics.median(plain), 3),
-            "recorded": round(statistics.median(recorded), 3),
+            "unrecorded": round(statistics.median(r.wall_s for r in plain), 3),
+            "recorded": round(statistics.median(walls), 3),
         },
-        "overhead_median_of_pairs": round(statistics.median(ratios) - 1.0, 4),
-        "overhead_of_totals": round(sum(recorded) / sum(plain) - 1.0, 4),
-        "pair_ratios": [round(x, 3) for x in ratios],
-        # The recorder thread's own CPU against the recorded scene's wall time: a low-noise view of
-        # the cost (Rerun's own writer threads not counted; what the GIL makes the controller wait
-        # for, not measured).
-        "recorder_thread_cpu_share_median": round(
-            statistics.median(c / w for c, w in zip(recorder_cpu, recorded, strict=True)), 4
+        **_overhead([r.wall_s for r in plain], walls),
+        # CPU against the recorded scene's wall time, a low-noise view of the cost: the recorder's
+        # own process (Rerun's writer threads and its start-up included), and the cell's thread
+        # that pickles the events down the pipe to it (the only recording work in the cell's
+        # process).
+        "recorder_process_cpu_share_median": round(
+            statistics.median(c.process_cpu_s / w for c, w in zip(costs, walls, strict=True)), 4
         ),
+        "feeder_thread_cpu_share_median": round(
+            statistics.median(c.feeder_cpu_s / w for c, w in zip(costs, walls, strict=True)), 4
+        ),
+        "frames_left_out": sum(c.dropped_frames for c in costs),
         # The same decisions either way make the same attempts (tests/cell/test_recording.py).
-        "pair_attempts": [[p, r] for p, r in zip(plain_attempts, recorded_attempts, strict=True)],
+        "pair_attempts": [[p.attempts, r.attempts] for p, r in zip(plain, recorded, strict=True)],
         "recording_bytes_per_attempt": round(size / attempts) if attempts else None,
-        "recording_bytes_per_scene": round(size / (scenes * repeats)),
+        "recording_bytes_per_scene": round(size / len(recorded)),
         "attempts_recorded": attempts,
     }
+    if baseline:  # unrecorded against unrecorded: this machine's noise on the same figure
+        report["baseline_unrecorded_twice"] = _overhead([r.wall_s for r in plain], [r.wall_s for r in again])
+    return report

@@ -271,6 +271,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench_rec.add_argument("--objects", type=int, default=8)
     bench_rec.add_argument("--repeats", type=int, default=3, help="each repeat runs every scene both ways")
     bench_rec.add_argument("--seed", type=int, default=100)
+    bench_rec.add_argument(
+        "--baseline", action="store_true", help="also run each scene unrecorded twice: the machine's noise"
+    )
     bench_rec.add_argument("--json", action="store_true", help="one JSON line")
     bench_rec.set_defaults(func=cmd_bench_record)
 

@@ -92,7 +92,12 @@ def cmd_bench_cycle(args: argparse.Namespace) -> int:
 def cmd_bench_record(args: argparse.Namespace) -> int:
     from cell.bench_record import bench_record
 
-    result = bench_record(args.config, args.scenes, args.objects, args.repeats, args.seed)
+    def on_pair(done: int, total: int, ratio: float) -> None:
+        print(f"pair {done}/{total}: recorded / unrecorded {ratio:.3f}", file=sys.stderr)
+
+    result = bench_record(
+        args.config, args.scenes, args.objects, args.repeats, args.seed, args.baseline, on_pair
+    )
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0
 

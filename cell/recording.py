@@ -1,28 +1,37 @@
 """``--record``: a session's events written to ``runs/<session>/session.rrd`` for Rerun.
 
 The recorder is one more subscriber of the event stream. It only queues each event; a thread of
-its own encodes and writes them (:mod:`cell.recording_log`), so recording adds no work to the
-controller's loop and never changes what the cell does. A failure to record (a full disk) is
-logged once and recording stops; the cell runs on. Rerun is an optional extra
-(``pip install 'pickcell[record]'``): without it ``--record`` fails before the session starts,
-with one line saying how to install it.
+its own pickles them down a pipe to the recorder's own process (:mod:`cell.recorder_process`),
+which converts and writes them (:mod:`cell.recording_log`). So recording adds no work to the
+controller's loop, Rerun's conversions never hold the controller's GIL, and recording never changes
+what the cell does. A failure to record (a full disk, a Rerun error) is logged once and recording
+stops; the cell runs on. Rerun is an optional extra (``pip install 'pickcell[record]'``): without it
+``--record`` fails before the session starts, with one line saying how to install it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import json
 import logging
+import os
+import pickle
 import queue
+import struct
+import subprocess
+import sys
 import threading
 import time
-import uuid
+from dataclasses import dataclass
 from pathlib import Path
+from typing import IO, Any
 
 from cell.events import CellEvent, Detected
 from cell.hand import hand_model
 from cell.hardware import CellDrivers
-from core import CellError, CellLayout
-from motion.kinematics import ArmKinematics
+from core import CellError, CellLayout, FloatArray
+from core.gripper import HandModel
 from motion.plan import PlanParams
 from motion.robots import robot_spec
 from perception.pipeline import PerceptionParams
@@ -30,12 +39,12 @@ from perception.pipeline import PerceptionParams
 log = logging.getLogger(__name__)
 
 RECORDING = "session.rrd"
-APPLICATION_ID = "pickcell"
-FLUSH_TICK_S = 0.5  # the recording's writer batches up to this long [s] ...
-FLUSH_BYTES = 16 * 2**20  # ... or this many bytes
 MAX_BACKLOG = 64  # events queued for the writer beyond which frames are left out
 CLOSE_TIMEOUT_S = 60.0  # the longest a session's end waits for the writer [s]
 INSTALL_HINT = "recording needs Rerun, an optional extra: pip install 'pickcell[record]'"
+RECORDER_MODULE = "cell.recorder_process"
+RECORDER_NICE = 10  # the recorder's process yields the cores to the cell's (it shares no GIL with it)
+_LENGTH = struct.Struct("<Q")  # each message on the pipe: its length [bytes], then its pickle
 
 
 def require_rerun() -> None:
@@ -53,51 +62,95 @@ def check_recordable(drivers: CellDrivers) -> None:
         raise CellError("a recording needs the cell's arm (its joint paths are recorded)")
 
 
-class SessionRecorder:
-    """Subscriber: every event into ``<folder>/session.rrd``, written by a thread of its own."""
+@dataclass(frozen=True)
+class RecordingSpec:
+    """What the recorder's process needs besides the events: the file, the recording's name, and
+    the cell it draws (the layout's boxes, the arm for the TCP path, the hand for the grasp)."""
 
-    def __init__(
-        self,
-        folder: Path,
-        layout: CellLayout,
-        drivers: CellDrivers,
-        perception: PerceptionParams,
-        motion: PlanParams,
-    ) -> None:
-        """Raises:
+    path: Path
+    name: str
+    layout: CellLayout
+    robot: str
+    T_world_base: FloatArray
+    hand: HandModel
+    sim: bool  # the drivers' clock is the sim clock (else the monotonic wall clock)
+
+
+@dataclass(frozen=True)
+class RecordingCost:
+    """What a recording cost: the recorder process's CPU time, Rerun's writer threads and its
+    start-up included [s]; the cell's own CPU time spent pickling the events down the pipe [s];
+    the frames left out."""
+
+    process_cpu_s: float
+    feeder_cpu_s: float
+    dropped_frames: int
+
+
+def recording_spec(
+    folder: Path, layout: CellLayout, drivers: CellDrivers, perception: PerceptionParams, motion: PlanParams
+) -> RecordingSpec:
+    """The recording of the session in ``folder``, of the cell these drivers run.
+
+    Raises:
         CellError: Rerun is not installed, or the cell has no arm."""
-        check_recordable(drivers)
-        import rerun as rr
+    check_recordable(drivers)
+    assert drivers.arm is not None
+    model = drivers.arm.model
+    hand = hand_model(robot_spec(model.robot).gripper, perception, motion)
+    return RecordingSpec(
+        folder / RECORDING,
+        folder.name,
+        layout,
+        model.robot,
+        model.T_world_base,
+        hand,
+        drivers.world is not None,
+    )
 
-        from cell.recording_log import RecordingLog
 
-        assert drivers.arm is not None
-        kin = ArmKinematics(robot_spec(drivers.arm.model.robot), drivers.arm.model.T_world_base)
-        self.path = folder / RECORDING
-        self._opened = threading.Event()
+def write_message(pipe: IO[bytes], message: object) -> None:
+    """One message down ``pipe``: its length, then its pickle (raises OSError on a closed pipe)."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    pipe.write(_LENGTH.pack(len(data)))
+    pipe.write(data)
+    pipe.flush()
+
+
+def read_message(pipe: IO[bytes]) -> Any:
+    """The next message from ``pipe``; None at its end (a message cut short is its end too)."""
+    head = pipe.read(_LENGTH.size)
+    if len(head) < _LENGTH.size:
+        return None
+    (size,) = _LENGTH.unpack(head)
+    data = pipe.read(size)
+    return pickle.loads(data) if len(data) == size else None
+
+
+class SessionRecorder:
+    """Subscriber: every event into ``spec.path``, written by a process of its own."""
+
+    def __init__(self, spec: RecordingSpec) -> None:
+        self.path = spec.path
         self._queue: queue.SimpleQueue[CellEvent | None] = queue.SimpleQueue()
         self._failed = False
         self.dropped_frames = 0
-        self.cpu_s = 0.0  # the writer thread's CPU time [s] (Rerun's own threads not included)
-        hand = hand_model(kin.spec.gripper, perception, motion)
-        sim = drivers.world is not None
-
-        def open_log() -> RecordingLog:
-            # Fewer, larger chunks: a session's data comes in bursts (a frame, a move), and each
-            # flush costs the writer about the same whatever its size.
-            batcher = rr.ChunkBatcherConfig(flush_tick=FLUSH_TICK_S, flush_num_bytes=FLUSH_BYTES)
-            # A recording's id is unique (scenes of a scenario run share folder names); its name is
-            # the session's.
-            stream = rr.RecordingStream(APPLICATION_ID, recording_id=uuid.uuid4(), batcher_config=batcher)
-            stream.save(self.path)
-            stream.send_recording_name(folder.name)
-            self._stream = stream
-            return RecordingLog(stream, layout, kin, hand, sim)
-
-        self._open_log = open_log
-        self._thread = threading.Thread(target=self._work, name="recorder", daemon=True)
+        self._feeder_cpu_s = 0.0
+        # A session of its own: a Ctrl-C at the terminal goes to the cell, which ends the session
+        # and then this recording; the process also ends when its pipe does (the cell died).
+        self._process = subprocess.Popen(
+            [sys.executable, "-m", RECORDER_MODULE],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            start_new_session=True,
+        )
+        with contextlib.suppress(OSError):  # it exited already: its summary says why
+            os.setpriority(os.PRIO_PROCESS, self._process.pid, RECORDER_NICE)
+        assert self._process.stdin is not None
+        self._pipe = self._process.stdin
+        self._summary: dict[str, Any] | None = None
+        self._thread = threading.Thread(target=self._feed, args=(spec,), name="recorder-feeder", daemon=True)
         self._thread.start()
-        self._opened.wait()
 
     def on_event(self, event: CellEvent) -> None:
         """Queue ``event`` for the writer; a frame is dropped (and counted) while the writer is
@@ -109,47 +162,63 @@ class SessionRecorder:
             return
         self._queue.put(event)
 
-    def close(self) -> None:
-        """Write what is queued, then close the file (call once, after the session's end)."""
+    def close(self) -> RecordingCost:
+        """Write what is queued, then close the file (call once, after the session's end).
+
+        Returns:
+            What the recording cost."""
         self._queue.put(None)
+        deadline = time.monotonic() + CLOSE_TIMEOUT_S
         self._thread.join(CLOSE_TIMEOUT_S)
-        if self._thread.is_alive():
+        try:
+            self._process.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
             log.error("the recording %s did not finish writing within %.0f s", self.path, CLOSE_TIMEOUT_S)
+            self._process.kill()
+            self._process.wait()
+        self._thread.join()  # a feeder that was still writing ends with the pipe
+        summary = self._read_summary()
+        if summary.get("error") and not self._failed:
+            log.error("recording to %s failed:\n%s", self.path, summary["error"])
         if self.dropped_frames:
             log.warning(
                 "the recording %s left out %d frames (its writer fell behind)", self.path, self.dropped_frames
             )
-        if not hasattr(self, "_stream"):
-            return
-        try:
-            self._stream.flush()
-            self._stream.disconnect()
-        except Exception:
-            log.exception("closing the recording %s failed", self.path)
+        return RecordingCost(float(summary.get("cpu_s", 0.0)), self._feeder_cpu_s, self.dropped_frames)
 
-    def _work(self) -> None:
-        # Not at a lower priority: this thread holds the GIL while it converts, and one that the
-        # kernel preempts while holding it stalls the controller (measured: 19 % overhead at nice
-        # 10 against 1 % at 0, `cell bench record`).
+    def _feed(self, spec: RecordingSpec) -> None:
+        # Not at a lower priority: this thread holds the GIL while it pickles, and one that the
+        # kernel preempts while holding it stalls the controller (measured on the thread that
+        # converted the events itself: 19 % overhead at nice 10 against 1 % at 0).
+        start = time.thread_time()
         try:
-            self._log = self._open_log()
-        except Exception:
+            write_message(self._pipe, spec)
+            while (event := self._queue.get()) is not None:
+                write_message(self._pipe, event)
+        except OSError:  # the recorder's process ended: it says why at its end
             self._failed = True
-            log.exception("cannot record to %s; the session goes on unrecorded", self.path)
+            self._process.wait()
+            why = self._read_summary().get("error") or f"it exited with status {self._process.returncode}"
+            log.error("recording to %s failed; the session goes on unrecorded:\n%s", self.path, why)
+        except Exception:  # an event that would not pickle: a bug, but the session goes on
+            self._failed = True
+            log.exception("recording to %s failed; the session goes on unrecorded", self.path)
         finally:
-            self._opened.set()
-        while (event := self._queue.get()) is not None:
-            if self._failed:
-                continue
-            start = time.thread_time()
+            self._feeder_cpu_s = time.thread_time() - start
+            with contextlib.suppress(OSError):  # a broken pipe: its buffer cannot be flushed
+                self._pipe.close()
+        if self._failed:
+            while self._queue.get() is not None:  # what came meanwhile, up to the session's end
+                pass
+
+    def _read_summary(self) -> dict[str, Any]:
+        """The recorder process's last line (its CPU time, its error if it failed), read once."""
+        if self._summary is None:
+            assert self._process.stdout is not None
+            lines = self._process.stdout.read().decode(errors="replace").splitlines()
+            self._process.stdout.close()
             try:
-                self._log.write(event)
-            except Exception:
-                self._failed = True
-                log.exception("recording to %s failed; the session goes on unrecorded", self.path)
-            self.cpu_s += time.thread_time() - start
-        if not self._failed:
-            try:
-                self._log.flush()  # a session cut short: what was gathered since the last attempt
-            except Exception:
-                log.exception("recording to %s failed at its end", self.path)
+                self._summary = dict(json.loads(lines[-1])) if lines else {}
+            except ValueError:
+                self._summary = {}
+        return self._summary

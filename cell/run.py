@@ -29,7 +29,7 @@ from cell.executive.controller import STOP_TIMEOUT_S, Controller
 from cell.hardware import CellDrivers, build_drivers, connected
 from cell.journal import Journal, journal_subscriber
 from cell.metrics import MetricsFeed, SessionMetrics
-from cell.recording import SessionRecorder, check_recordable, require_rerun
+from cell.recording import RecordingCost, SessionRecorder, check_recordable, recording_spec, require_rerun
 from cell.session import DETECTIONS, SessionReport, new_session, report
 from cell.signals import SignalLatch
 
@@ -77,7 +77,7 @@ class SessionResult:
     report: SessionReport
     how: Ending
     signal: str | None = None
-    recorder_cpu_s: float | None = None  # --record: the recorder's writer thread's CPU time [s]
+    recording_cost: RecordingCost | None = None  # --record: what the recording cost
 
     @property
     def metrics(self) -> SessionMetrics:
@@ -210,7 +210,7 @@ def run_session(
         events.subscribe(journal_subscriber(journal))
         events.subscribe(DetectionImages(folder / DETECTIONS).on_event)
         recorder = (
-            SessionRecorder(folder, config.layout, drivers, config.perception, config.motion)
+            SessionRecorder(recording_spec(folder, config.layout, drivers, config.perception, config.motion))
             if record
             else None
         )
@@ -233,14 +233,14 @@ def run_session(
             raise
         finally:
             t = run.controller.rig.now() if run.controller is not None else 0.0
+            cost = None
             try:
                 events.emit(SessionEnded(how, run.ran, t))
                 journal.close()
             finally:
                 if recorder is not None:
-                    recorder.close()
-            cpu = recorder.cpu_s if recorder is not None else None
-            result = SessionResult(folder, report(folder), how, signals.first, cpu)
+                    cost = recorder.close()
+            result = SessionResult(folder, report(folder), how, signals.first, cost)
             if view is not None:
                 view.final(result.metrics)
     return result

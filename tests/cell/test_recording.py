@@ -24,13 +24,15 @@ import rerun.chunk
 from cell import recording
 from cell.cli import main
 from cell.config import load_config
-from cell.events import AttemptStarted, CellEvent, Detected
+from cell.events import AttemptStarted, CellEvent, Detected, StateChanged
+from cell.hand import hand_model
 from cell.journal import read_journal
 from cell.lab.scenario import sim_stage
 from cell.metrics import SessionMetrics
-from cell.recording import RECORDING
+from cell.recording import RECORDING, RecordingSpec, SessionRecorder
 from cell.recording_log import ENTITY, SIM_TIMELINE
 from cell.run import SessionResult, run_session
+from motion.robots import robot_spec
 from perception.types import Reject
 from tests.conftest import REPO, free_port
 
@@ -73,11 +75,11 @@ def _session(root: Path, record: bool) -> Recorded:
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Recorded]:
-    rerun.set_strict_mode(True)  # a misused Rerun call raises (and fails the recording) instead of warning
-    try:
+    # A misused Rerun call raises (and fails the recording) instead of warning: the recorder's
+    # process reads this from its environment.
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("RERUN_STRICT", "1")
         yield _session(tmp_path_factory.mktemp("recorded"), record=True)
-    finally:
-        rerun.set_strict_mode(False)
 
 
 def read_rows(path: Path) -> dict[str, list[dict[str, Any]]]:
@@ -236,3 +238,82 @@ def test_replay_of_a_session_without_a_recording_names_it(
 ) -> None:
     assert main(["replay", str(tmp_path)]) == 2
     assert "no session.rrd here" in capsys.readouterr().err
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``, from /proc."""
+    children = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_a_recording_keeps_what_came_when_the_cell_is_killed(tmp_path: Path) -> None:
+    cell = Path(sys.executable).parent / "cell"
+    config = REPO / "configs" / "ur5_sim.yaml"
+    proc = subprocess.Popen(
+        [str(cell), "run", str(config), "--record", "--objects", str(OBJECTS), "--seed", str(SEED)],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline, journal = time.monotonic() + 120.0, None
+        while time.monotonic() < deadline and proc.poll() is None:
+            journals = list(tmp_path.glob("runs/*/journal.jsonl"))
+            if journals and any(r["kind"] == "attempt" for r in read_journal(journals[0])):
+                journal = journals[0]
+                break
+            time.sleep(0.1)
+        assert journal is not None and proc.poll() is None, "the session ended before its first attempt"
+        recorders = _children(proc.pid)
+        assert len(recorders) == 1
+    finally:
+        proc.kill()  # no session end, no close: the recorder sees its pipe end
+        proc.wait()
+    deadline = time.monotonic() + 60.0
+    while _running(recorders[0]) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _running(recorders[0])  # it ended with the cell, not orphaned
+
+    records = read_journal(journal)
+    rows = read_rows(journal.parent / RECORDING)
+    assert rows["/" + ENTITY["rgb"]] and rows["/" + ENTITY["attempts"]]
+    # The states it got are the journal's, in order, up to the kill; at least up to the first
+    # attempt's end, which came before the kill.
+    states = [f"{r['source']} -> {r['state']} ({r['event']})" for r in records if r["kind"] == "state"]
+    first_attempt = next(i for i, r in enumerate(records) if r["kind"] == "attempt")
+    before = sum(1 for r in records[:first_attempt] if r["kind"] == "state")
+    logged = [r["TextLog:text"][0] for r in rows["/" + ENTITY["state"]]]
+    assert before <= len(logged) and logged == states[: len(logged)]
+
+
+def test_a_recording_that_fails_is_logged_once_and_the_session_goes_on(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    config = load_config(REPO / "configs" / "ur5_sim.yaml")
+    hand = hand_model(robot_spec("ur5").gripper, config.perception, config.motion)
+    spec = RecordingSpec(tmp_path / RECORDING, "failing", config.layout, "ur5", np.eye(4), hand, True)
+    recorder = SessionRecorder(spec)
+    recorder.on_event(StateChanged("start", "idle", "calibrating", 0.0))
+    recorder.on_event(Detected(None, None, 0.0))  # type: ignore[arg-type]  # a frame it cannot write
+    for i in range(50):  # the session goes on, whether the recorder has failed yet or not
+        recorder.on_event(StateChanged("tick", "calibrating", "calibrating", 0.1 * i))
+        time.sleep(0.01)
+    cost = recorder.close()
+    failures = [r for r in caplog.records if r.levelname == "ERROR" and "recording to" in r.getMessage()]
+    assert len(failures) == 1 and "AttributeError" in failures[0].getMessage()
+    assert cost.process_cpu_s > 0.0
