@@ -1,16 +1,17 @@
 """``cell bench record``: what ``--record`` costs — wall time per scene with and without the
 recording, and the recording's size per attempt.
 
-Each seeded sim scene runs unrecorded and recorded back to back, turning which goes first from
-pair to pair, so drift of the machine's speed falls on both halves of a pair alike; the
-figure is the median over the pairs of their wall-time ratio, with a bootstrap 95 % interval
-of that median and the ratio of the totals beside it. With ``--baseline`` each scene also runs
-unrecorded a second time in the same block: that A/A pair's figure says how far apart two
-identical runs land on this machine.
+Each seeded sim scene runs unrecorded and recorded back to back, in every order in turn, so
+drift of the machine's speed falls on both halves of a pair alike; the figure is the median over
+the pairs of their wall-time ratio, with a bootstrap 95 % interval of that median and the ratio
+of the totals beside it. With ``--baseline`` each scene also runs unrecorded a second time in
+the same block: that A/A pair's figure says how far apart two identical runs land on this
+machine.
 """
 
 from __future__ import annotations
 
+import itertools
 import random
 import statistics
 import tempfile
@@ -95,11 +96,13 @@ def bench_record(
         root = Path(folder)
         _scene(config, root, seeds[0], objects, record=True)  # warm-up: imports, CNN weights, caches
         runs = {"plain": plain, "recorded": recorded, "again": again}
-        kinds = list(runs) if baseline else ["plain", "recorded"]
-        for pair, (_, s) in enumerate((r, s) for r in range(repeats) for s in seeds):
-            shift = pair % len(kinds)  # each kind runs first, second (, third) equally often
-            for kind in kinds[shift:] + kinds[:shift]:
-                runs[kind].append(_scene(config, root, s, objects, record=kind == "recorded"))
+        # Every order of the kinds in turn, each scene stepping through them repeat by repeat:
+        # over len(orders) repeats each scene runs each kind first, second (, third) alike, and
+        # each kind before each other kind as often as after it.
+        orders = list(itertools.permutations(list(runs) if baseline else ["plain", "recorded"]))
+        for pair, (r, i) in enumerate((r, i) for r in range(repeats) for i in range(len(seeds))):
+            for kind in orders[(r + i) % len(orders)]:
+                runs[kind].append(_scene(config, root, seeds[i], objects, record=kind == "recorded"))
             if on_pair is not None:
                 on_pair(pair + 1, repeats * scenes, recorded[-1].wall_s / plain[-1].wall_s)
     costs = [r.cost for r in recorded if r.cost is not None]

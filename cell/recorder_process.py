@@ -11,6 +11,7 @@ to stderr.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -24,6 +25,7 @@ from cell.recording import RecordingSpec, read_message
 APPLICATION_ID = "pickcell"
 FLUSH_TICK_S = 0.5  # the recording's writer batches up to this long [s] ...
 FLUSH_BYTES = 16 * 2**20  # ... or this many bytes
+MAX_ERROR_CHARS = 8000  # the end of a failure's traceback, in the summary line
 
 
 def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
@@ -43,12 +45,14 @@ def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
     stream.save(spec.path)
     stream.send_recording_name(spec.name)
     kin = ArmKinematics(robot_spec(spec.robot), spec.T_world_base)
-    recording = RecordingLog(stream, spec.layout, kin, spec.hand, spec.sim)
-    while (event := read_message(pipe)) is not None:
-        recording.write(event)
-    recording.flush()  # a session cut short: what was gathered since the last attempt
-    stream.flush()
-    stream.disconnect()
+    try:
+        recording = RecordingLog(stream, spec.layout, kin, spec.hand, spec.sim)
+        while (event := read_message(pipe)) is not None:
+            recording.write(event)
+        recording.flush()  # a session cut short: what was gathered since the last attempt
+    finally:  # what was written so far stays readable, whatever failed
+        stream.flush()
+        stream.disconnect()
 
 
 def main() -> int:
@@ -62,15 +66,18 @@ def main() -> int:
         if isinstance(spec, RecordingSpec):
             record(spec, pipe)
     except Exception:
-        error = traceback.format_exc()
-    summary.write(json.dumps({"cpu_s": time.process_time(), "error": error}) + "\n")
-    summary.close()
+        error = traceback.format_exc()[-MAX_ERROR_CHARS:]
+    with contextlib.suppress(OSError):  # the cell is gone: nobody to tell
+        summary.write(json.dumps({"cpu_s": time.process_time(), "error": error}) + "\n")
+        summary.close()
     return 1 if error else 0
 
 
 if __name__ == "__main__":
     status = main()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError):
+            stream.flush()
     # The recording is closed and the summary written: the interpreter's teardown (Rerun's and
     # the libraries' exit hooks, about 0.16 s that the session's end would wait for) has nothing
     # left to do.

@@ -138,17 +138,25 @@ class SessionRecorder:
         self._feeder_cpu_s = 0.0
         # A session of its own: a Ctrl-C at the terminal goes to the cell, which ends the session
         # and then this recording; the process also ends when its pipe does (the cell died).
+        # -P: nothing in the working directory shadows the installed packages.
         self._process = subprocess.Popen(
-            [sys.executable, "-m", RECORDER_MODULE],
+            [sys.executable, "-P", "-m", RECORDER_MODULE],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             start_new_session=True,
         )
         with contextlib.suppress(OSError):  # it exited already: its summary says why
-            os.setpriority(os.PRIO_PROCESS, self._process.pid, RECORDER_NICE)
-        assert self._process.stdin is not None
+            nice = max(RECORDER_NICE, os.getpriority(os.PRIO_PROCESS, 0))  # never above the cell's
+            os.setpriority(os.PRIO_PROCESS, self._process.pid, nice)
+        assert self._process.stdin is not None and self._process.stdout is not None
         self._pipe = self._process.stdin
-        self._summary: dict[str, Any] | None = None
+        # Its stdout is read as it comes, so a long last line (a traceback) or a library's stray
+        # output can never fill the pipe and hold the process from exiting.
+        self._output: list[bytes] = []
+        self._reader = threading.Thread(
+            target=lambda out: self._output.extend(out), args=(self._process.stdout,), daemon=True
+        )
+        self._reader.start()
         self._thread = threading.Thread(target=self._feed, args=(spec,), name="recorder-feeder", daemon=True)
         self._thread.start()
 
@@ -212,13 +220,11 @@ class SessionRecorder:
                 pass
 
     def _read_summary(self) -> dict[str, Any]:
-        """The recorder process's last line (its CPU time, its error if it failed), read once."""
-        if self._summary is None:
-            assert self._process.stdout is not None
-            lines = self._process.stdout.read().decode(errors="replace").splitlines()
-            self._process.stdout.close()
-            try:
-                self._summary = dict(json.loads(lines[-1])) if lines else {}
-            except ValueError:
-                self._summary = {}
-        return self._summary
+        """The recorder process's last line (its CPU time, its error if it failed), once it has
+        exited."""
+        self._reader.join()
+        lines = b"".join(self._output).decode(errors="replace").splitlines()
+        try:
+            return dict(json.loads(lines[-1])) if lines else {}
+        except ValueError:
+            return {}

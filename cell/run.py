@@ -209,6 +209,11 @@ def run_session(
         events = EventStream()
         events.subscribe(journal_subscriber(journal))
         events.subscribe(DetectionImages(folder / DETECTIONS).on_event)
+        view = view_factory(config.cell_id, folder) if view_factory is not None else None
+        if view is not None:
+            events.subscribe(view.on_event)
+        run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage, signals)
+        # Last before the session's try: whatever raises before it leaves no recorder to close.
         recorder = (
             SessionRecorder(recording_spec(folder, config.layout, drivers, config.perception, config.motion))
             if record
@@ -216,10 +221,6 @@ def run_session(
         )
         if recorder is not None:
             events.subscribe(recorder.on_event)
-        view = view_factory(config.cell_id, folder) if view_factory is not None else None
-        if view is not None:
-            events.subscribe(view.on_event)
-        run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage, signals)
         how = Ending.FAULT
         try:
             if signals.first is None:  # a signal before anything ran: nothing to run

@@ -14,7 +14,6 @@ step plans and the carried object as a box below the TCP on the transfer.
 from __future__ import annotations
 
 import contextlib
-import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TypeVar
@@ -29,8 +28,9 @@ from core.layout import CellLayout
 from core.params import StrictParams
 from motion.collision import CellBox, CellCollisionModel
 from motion.errors import MotionError, PlanCollision
-from motion.ik import solve_grasp, top_down
+from motion.ik import solve_grasp
 from motion.kinematics import ArmKinematics
+from motion.release import release_joints
 from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
@@ -346,57 +346,6 @@ def gripper_move_s(gripper: GripperSpec, from_m: float, to_m: float) -> float:
     return abs(to_m - from_m) / (2.0 * gripper.speed_m_s) + GRIPPER_REPORT_S
 
 
-RELEASE_TURN_STEPS = 4  # release yaws tried between the grasp's and the hand's at observe
-FREE_TURN_SLACK = 1.02  # a turn of the wrist is free while the transfer takes no longer than this
-
-
-def _release_joints(
-    kin: ArmKinematics,
-    above_place: FloatArray,
-    q_grasp: FloatArray,
-    grasp_yaw: float,
-    seeds: list[FloatArray],
-    params: PlanParams,
-    release_clear: Callable[[FloatArray], bool] | None = None,
-) -> FloatArray:
-    """Joints to release at ``above_place`` (3,) [m], hand vertical: at the yaw nearest the hand's
-    yaw at observe that the transfer can turn to for free (no longer than not turning at all);
-    with ``release_clear`` (joints -> whether the arm there is out of the camera's view), the
-    clear yaw of those, else the clear yaw with the shortest transfer, else as without it.
-
-    A release at the grasp's yaw would leave the whole turn back to the next pre-grasp (up to a
-    quarter turn, longer than the swing between the bins); the swing hides part of it. A release
-    out of the camera's view lets the next frame be taken before the arm retreats.
-    """
-    observe = np.array(kin.spec.observe)
-    T_observe = kin.fk(observe)
-    neutral = float(np.arctan2(T_observe[1, 0], T_observe[0, 0]))
-    turn = (neutral - grasp_yaw + np.pi / 2) % np.pi - np.pi / 2  # the hand's half-turn symmetry
-    dt, scale, joints = params.control_dt_s, params.speed_scale, kin.spec.arm_joints
-    options: list[tuple[float, FloatArray]] = []  # (transfer duration [s], joints), grasp yaw first
-    for k in range(RELEASE_TURN_STEPS + 1):
-        yaw = grasp_yaw + turn * k / RELEASE_TURN_STEPS
-        try:
-            # The half turn nearer observe: the wrist comes back toward where it started, so
-            # pick after pick it cannot wind up against its limits.
-            q, _ = solve_grasp(kin, top_down(above_place, yaw), observe, [q_grasp, *seeds])
-        except MotionError:
-            continue
-        options.append((joint_move(q_grasp, q, kin.limits, joints, dt, scale, "transfer").duration, q))
-    if not options:  # no yaw reachable: the grasp's own yaw says why
-        return solve_grasp(kin, top_down(above_place, grasp_yaw), q_grasp, seeds)[0]
-    base = options[0][0]  # the grasp's own yaw (or the least turn that could be solved)
-    free = list(itertools.takewhile(lambda o: o[0] <= FREE_TURN_SLACK * base, options)) or options[:1]
-    if release_clear is not None:
-        clear = [o for o in options if release_clear(o[1])]
-        clear_free = [o for o in free if release_clear(o[1])]
-        if clear_free:
-            return clear_free[-1][1]
-        if clear:
-            return min(clear, key=lambda o: o[0])[1]
-    return free[-1][1]
-
-
 def plan_pick(
     kin: ArmKinematics,
     collision: CellCollisionModel | None,
@@ -446,7 +395,7 @@ def plan_pick(
     above_place = place_position + np.array([0.0, 0.0, params.place_height_m])
     if carry is not None:
         above_place[2] = carry.release_z(float(place_position[2]), params)
-    q_place = _release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
+    q_place = release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
     start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
     # The fingers move to the grasp's opening during the pre-grasp move where they get there

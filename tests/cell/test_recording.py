@@ -274,11 +274,13 @@ def test_a_recording_keeps_what_came_when_the_cell_is_killed(tmp_path: Path) -> 
         deadline, journal = time.monotonic() + 120.0, None
         while time.monotonic() < deadline and proc.poll() is None:
             journals = list(tmp_path.glob("runs/*/journal.jsonl"))
-            if journals and any(r["kind"] == "attempt" for r in read_journal(journals[0])):
+            # Killed after its second attempt: the first's events are surely in the recorder's
+            # process by then (not in the cell's queue, which the kill discards).
+            if journals and sum(r["kind"] == "attempt" for r in read_journal(journals[0])) >= 2:
                 journal = journals[0]
                 break
             time.sleep(0.1)
-        assert journal is not None and proc.poll() is None, "the session ended before its first attempt"
+        assert journal is not None and proc.poll() is None, "the session ended before its second attempt"
         recorders = _children(proc.pid)
         assert len(recorders) == 1
     finally:
@@ -293,7 +295,7 @@ def test_a_recording_keeps_what_came_when_the_cell_is_killed(tmp_path: Path) -> 
     rows = read_rows(journal.parent / RECORDING)
     assert rows["/" + ENTITY["rgb"]] and rows["/" + ENTITY["attempts"]]
     # The states it got are the journal's, in order, up to the kill; at least up to the first
-    # attempt's end, which came before the kill.
+    # attempt's end, which came well before the kill.
     states = [f"{r['source']} -> {r['state']} ({r['event']})" for r in records if r["kind"] == "state"]
     first_attempt = next(i for i, r in enumerate(records) if r["kind"] == "attempt")
     before = sum(1 for r in records[:first_attempt] if r["kind"] == "state")
@@ -301,8 +303,9 @@ def test_a_recording_keeps_what_came_when_the_cell_is_killed(tmp_path: Path) -> 
     assert before <= len(logged) and logged == states[: len(logged)]
 
 
+@pytest.mark.parametrize("noticed", ["at_close", "while_sending"])
 def test_a_recording_that_fails_is_logged_once_and_the_session_goes_on(
-    tmp_path: Path, caplog: pytest.LogCaptureFixture
+    tmp_path: Path, caplog: pytest.LogCaptureFixture, noticed: str
 ) -> None:
     config = load_config(REPO / "configs" / "ur5_sim.yaml")
     hand = hand_model(robot_spec("ur5").gripper, config.perception, config.motion)
@@ -310,6 +313,10 @@ def test_a_recording_that_fails_is_logged_once_and_the_session_goes_on(
     recorder = SessionRecorder(spec)
     recorder.on_event(StateChanged("start", "idle", "calibrating", 0.0))
     recorder.on_event(Detected(None, None, 0.0))  # type: ignore[arg-type]  # a frame it cannot write
+    if noticed == "while_sending":  # the process has ended before the next events: a broken pipe
+        deadline = time.monotonic() + 60.0
+        while recorder._process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
     for i in range(50):  # the session goes on, whether the recorder has failed yet or not
         recorder.on_event(StateChanged("tick", "calibrating", "calibrating", 0.1 * i))
         time.sleep(0.01)
