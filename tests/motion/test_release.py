@@ -24,18 +24,18 @@ def test_a_release_out_of_view_only_off_the_way_to_observe_is_found() -> None:
     observe = np.array(kin.spec.observe)
     seeds = [np.array(kin.spec.home), observe]
     grasp_yaw = 0.3
-    q_grasp, _ = solve_grasp(kin, grasp_frame(np.array([*layout.pick_bin.center, 0.05]), grasp_yaw), observe, seeds)
+    grasp = grasp_frame(np.array([*layout.pick_bin.center, 0.05]), grasp_yaw)
+    q_grasp, _ = solve_grasp(kin, grasp, observe, seeds)
     above = rig_place(layout) + np.array([0.0, 0.0, params.place_height_m])
     T_obs = kin.fk(observe)
     neutral = float(np.arctan2(T_obs[1, 0], T_obs[0, 0]))
-    # "Out of view" only where the hand's yaw is a quarter turn off both the grasp's and
-    # observe's: none of the yaws between them qualifies.
-    away = (max(grasp_yaw, neutral) + np.pi / 2) % np.pi
-    if abs(((away - grasp_yaw % np.pi) + np.pi / 2) % np.pi - np.pi / 2) < 0.5:
-        away = (away + np.pi / 2) % np.pi
+    turn = (neutral - grasp_yaw + np.pi / 2) % np.pi - np.pi / 2  # the yaws tried first span this
+    # "Out of view" only in the middle of the half turn's other arc: at least pi/4 off every yaw
+    # between the grasp's and observe's, and wider than the whole half turn's steps.
+    away = neutral + np.sign(turn) * (np.pi - abs(turn)) / 2
 
     def clear(q: np.ndarray) -> bool:
-        return abs(((_hand_yaw(kin, q) - away) + np.pi / 2) % np.pi - np.pi / 2) < 0.2
+        return abs((_hand_yaw(kin, q) - away + np.pi / 2) % np.pi - np.pi / 2) < 0.2
 
     plain = release_joints(kin, above, q_grasp, grasp_yaw, seeds, params)
     assert not clear(plain)
