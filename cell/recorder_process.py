@@ -50,9 +50,13 @@ def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
         while (event := read_message(pipe)) is not None:
             recording.write(event)
         recording.flush()  # a session cut short: what was gathered since the last attempt
-    finally:  # what was written so far stays readable, whatever failed
-        stream.flush()
-        stream.disconnect()
+    except BaseException:  # what was written so far stays readable; the first error is the one told
+        with contextlib.suppress(Exception):
+            stream.flush()
+            stream.disconnect()
+        raise
+    stream.flush()
+    stream.disconnect()
 
 
 def main() -> int:

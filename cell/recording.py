@@ -153,9 +153,7 @@ class SessionRecorder:
         # Its stdout is read as it comes, so a long last line (a traceback) or a library's stray
         # output can never fill the pipe and hold the process from exiting.
         self._output: list[bytes] = []
-        self._reader = threading.Thread(
-            target=lambda out: self._output.extend(out), args=(self._process.stdout,), daemon=True
-        )
+        self._reader = threading.Thread(target=self._collect, args=(self._process.stdout,), daemon=True)
         self._reader.start()
         self._thread = threading.Thread(target=self._feed, args=(spec,), name="recorder-feeder", daemon=True)
         self._thread.start()
@@ -218,6 +216,11 @@ class SessionRecorder:
         if self._failed:
             while self._queue.get() is not None:  # what came meanwhile, up to the session's end
                 pass
+
+    def _collect(self, out: IO[bytes]) -> None:
+        """Every line of the recorder process's stdout, until it ends."""
+        with out:
+            self._output.extend(out)
 
     def _read_summary(self) -> dict[str, Any]:
         """The recorder process's last line (its CPU time, its error if it failed), once it has
