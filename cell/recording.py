@@ -27,14 +27,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from cell.config import CellConfig
 from cell.events import CellEvent, Detected
 from cell.hand import hand_model
 from cell.hardware import CellDrivers
 from core import CellError, CellLayout, FloatArray
 from core.gripper import HandModel
-from motion.plan import PlanParams
 from motion.robots import robot_spec
-from perception.pipeline import PerceptionParams
 
 log = logging.getLogger(__name__)
 
@@ -87,21 +86,20 @@ class RecordingCost:
     dropped_frames: int
 
 
-def recording_spec(
-    folder: Path, layout: CellLayout, drivers: CellDrivers, perception: PerceptionParams, motion: PlanParams
-) -> RecordingSpec:
-    """The recording of the session in ``folder``, of the cell these drivers run.
+def recording_spec(folder: Path, config: CellConfig, drivers: CellDrivers) -> RecordingSpec:
+    """The recording of the session in ``folder``, of the cell ``config`` and these drivers run.
 
     Raises:
         CellError: Rerun is not installed, or the cell has no arm."""
     check_recordable(drivers)
     assert drivers.arm is not None
     model = drivers.arm.model
-    hand = hand_model(robot_spec(model.robot).gripper, perception, motion)
+    # The drivers' robot, not the config's arm.robot: a real arm's driver names it itself.
+    hand = hand_model(robot_spec(model.robot).gripper, config.perception, config.motion)
     return RecordingSpec(
         folder / RECORDING,
         folder.name,
-        layout,
+        config.layout,
         model.robot,
         model.T_world_base,
         hand,

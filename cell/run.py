@@ -214,11 +214,7 @@ def run_session(
             events.subscribe(view.on_event)
         run = _Run(config, drivers, journal, events, scenes, seed, wait_for_start, stage, signals)
         # Last before the session's try: whatever raises before it leaves no recorder to close.
-        recorder = (
-            SessionRecorder(recording_spec(folder, config.layout, drivers, config.perception, config.motion))
-            if record
-            else None
-        )
+        recorder = SessionRecorder(recording_spec(folder, config, drivers)) if record else None
         if recorder is not None:
             events.subscribe(recorder.on_event)
         how = Ending.FAULT
