@@ -7,6 +7,11 @@ the pairs of their wall-time ratio, with a bootstrap 95 % interval of that media
 of the totals beside it. With ``--baseline`` each scene also runs unrecorded a second time in
 the same block: that A/A pair's figure says how far apart two identical runs land on this
 machine.
+
+The recorder's process is kept between sessions (:mod:`cell.recorder_pool`), as a scenario run's
+scenes share it: after the warm-up every recorded scene writes through the same process, and its
+start-up's CPU is reported once, apart. With ``fresh_recorder`` each recorded scene starts a fresh
+one instead, as a one-session ``cell run --record`` does (its start-up overlapping the drivers').
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cell import recorder_pool
 from cell.config import CellConfig, load_config
 from cell.recording import RECORDING, RecordingCost, require_rerun
 
@@ -38,11 +44,14 @@ class SceneRun:
     size: int  # the recording's bytes (0 unrecorded)
 
 
-def _scene(config: CellConfig, root: Path, seed: int, objects: int, record: bool) -> SceneRun:
-    """Run the seeded one-scene session once, unrecorded or recorded."""
+def _scene(config: CellConfig, root: Path, seed: int, objects: int, record: bool, fresh: bool) -> SceneRun:
+    """Run the seeded one-scene session once, unrecorded or recorded (``fresh``: by a recorder's
+    process started for it, not the one kept from the last session)."""
     from cell.lab.scenario import sim_stage
     from cell.run import run_session
 
+    if record and fresh:
+        recorder_pool.end_spare()
     started = time.perf_counter()
     result = run_session(config, 1, seed, None, root, objects=objects, stage=sim_stage, record=record)
     wall = time.perf_counter() - started
@@ -78,6 +87,7 @@ def bench_record(
     repeats: int,
     seed: int,
     baseline: bool = False,
+    fresh_recorder: bool = False,
     on_pair: Callable[[int, int, float], None] | None = None,
 ) -> dict[str, Any]:
     """Median wall time per scene unrecorded and recorded, their ratio, bytes per attempt;
@@ -94,7 +104,8 @@ def bench_record(
     again: list[SceneRun] = []  # --baseline: the same scene unrecorded a second time
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
-        _scene(config, root, seeds[0], objects, record=True)  # warm-up: imports, CNN weights, caches
+        # Warm-up: imports, CNN weights, caches, and the recorder's process that the scenes share.
+        warm_up = _scene(config, root, seeds[0], objects, record=True, fresh=True)
         runs = {"plain": plain, "recorded": recorded, "again": again}
         # Every order of the kinds in turn, each scene stepping through them repeat by repeat:
         # over len(orders) repeats each scene runs each kind first, second (, third) alike, and
@@ -102,7 +113,7 @@ def bench_record(
         orders = list(itertools.permutations(list(runs) if baseline else ["plain", "recorded"]))
         for pair, (r, i) in enumerate((r, i) for r in range(repeats) for i in range(len(seeds))):
             for kind in orders[(r + i) % len(orders)]:
-                runs[kind].append(_scene(config, root, seeds[i], objects, record=kind == "recorded"))
+                runs[kind].append(_scene(config, root, seeds[i], objects, kind == "recorded", fresh_recorder))
             if on_pair is not None:
                 on_pair(pair + 1, repeats * scenes, recorded[-1].wall_s / plain[-1].wall_s)
     costs = [r.cost for r in recorded if r.cost is not None]
@@ -115,6 +126,7 @@ def bench_record(
         "scenes": scenes,
         "objects": objects,
         "repeats": repeats,
+        "fresh_recorder": fresh_recorder,
         "pairs": len(recorded),
         "scene_wall_s_median": {
             "unrecorded": round(statistics.median(r.wall_s for r in plain), 3),
@@ -122,12 +134,17 @@ def bench_record(
         },
         **_overhead([r.wall_s for r in plain], walls),
         # CPU against the recorded scene's wall time, a low-noise view of the cost: the recorder's
-        # own process (Rerun's writer threads and its start-up included), and the cell's thread
-        # that pickles the events down the pipe to it (the only recording work in the cell's
-        # process).
+        # own process (Rerun's writer threads included; its start-up too, with fresh_recorder),
+        # and the cell's thread that pickles the events down the pipe to it (the only recording
+        # work in the cell's process).
         "recorder_process_cpu_share_median": round(
-            statistics.median(c.process_cpu_s / w for c, w in zip(costs, walls, strict=True)), 4
+            statistics.median(
+                (c.process_cpu_s + c.startup_cpu_s) / w for c, w in zip(costs, walls, strict=True)
+            ),
+            4,
         ),
+        # A recorder process's start-up, once per process (the warm-up's) [s of CPU].
+        "recorder_startup_cpu_s": round(warm_up.cost.startup_cpu_s, 3) if warm_up.cost else None,
         "feeder_thread_cpu_share_median": round(
             statistics.median(c.feeder_cpu_s / w for c, w in zip(costs, walls, strict=True)), 4
         ),

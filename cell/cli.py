@@ -274,6 +274,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench_rec.add_argument(
         "--baseline", action="store_true", help="also run each scene unrecorded twice: the machine's noise"
     )
+    bench_rec.add_argument(
+        "--fresh-recorder",
+        action="store_true",
+        help="a recorder process started for each recorded scene (as one cell run), not one kept across them",
+    )
     bench_rec.add_argument("--json", action="store_true", help="one JSON line")
     bench_rec.set_defaults(func=cmd_bench_record)
 

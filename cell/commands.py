@@ -96,7 +96,14 @@ def cmd_bench_record(args: argparse.Namespace) -> int:
         print(f"pair {done}/{total}: recorded / unrecorded {ratio:.3f}", file=sys.stderr)
 
     result = bench_record(
-        args.config, args.scenes, args.objects, args.repeats, args.seed, args.baseline, on_pair
+        args.config,
+        args.scenes,
+        args.objects,
+        args.repeats,
+        args.seed,
+        args.baseline,
+        args.fresh_recorder,
+        on_pair,
     )
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0

@@ -1,12 +1,13 @@
 """The recorder's own process (``python -m cell.recorder_process``), started by
-:class:`cell.recording.SessionRecorder`: it reads a :class:`~cell.recording.RecordingSpec`, then the
-session's events, from its stdin and writes them to the recording (:mod:`cell.recording_log`).
+:mod:`cell.recorder_pool`: it reads a :class:`~cell.recording.RecordingSpec`, then that session's
+events up to an :class:`~cell.recording.EndOfRecording`, from its stdin and writes them to the
+recording (:mod:`cell.recording_log`); then it waits for the next recording's spec.
 
-Its pipe ending is the session's end: the cell closed it, or the cell died, and what came is
-flushed either way (a crashed session keeps its recording up to the crash). Its last line on
-stdout is a JSON summary: its CPU time [s] (Rerun's writer threads and its start-up included) and,
-if recording failed, the error; it exits straight after it. Anything else written to stdout goes
-to stderr.
+After each recording it writes one JSON line on stdout: that recording's CPU time [s] (Rerun's
+writer threads included), its own start-up's CPU time [s] with the first, and, if recording
+failed, the error (it exits after a failure). Its pipe ending is the cell's end: mid-recording (the
+cell died) what came is flushed, so a crashed session keeps its recording up to the crash; between
+recordings it just exits. Anything else written to stdout goes to stderr.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import traceback
 import uuid
 from typing import IO
 
-from cell.recording import RecordingSpec, read_message
+from cell.recording import EndOfRecording, RecordingSpec, read_message
 
 APPLICATION_ID = "pickcell"
 FLUSH_TICK_S = 0.5  # the recording's writer batches up to this long [s] ...
@@ -28,8 +29,11 @@ FLUSH_BYTES = 16 * 2**20  # ... or this many bytes
 MAX_ERROR_CHARS = 8000  # the end of a failure's traceback, in the summary line
 
 
-def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
-    """Write every event from ``pipe`` to the recording ``spec.path`` until the pipe ends."""
+def record(spec: RecordingSpec, pipe: IO[bytes]) -> bool:
+    """Write every event from ``pipe`` to the recording ``spec.path`` until its end.
+
+    Returns:
+        Whether the recording's end came (False: the pipe ended first, the cell is gone)."""
     import rerun as rr
 
     from cell.recording_log import RecordingLog
@@ -47,9 +51,9 @@ def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
     kin = ArmKinematics(robot_spec(spec.robot), spec.T_world_base)
     try:
         recording = RecordingLog(stream, spec.layout, kin, spec.hand, spec.sim)
-        while (event := read_message(pipe)) is not None:
+        while not isinstance(event := read_message(pipe), EndOfRecording | None):
             recording.write(event)
-        recording.flush()  # a session cut short: what was gathered since the last attempt
+        recording.flush()  # what was gathered since the last attempt (all of it, if cut short)
     except BaseException:  # what was written so far stays readable; the first error is the one told
         with contextlib.suppress(Exception):
             stream.flush()
@@ -57,22 +61,48 @@ def record(spec: RecordingSpec, pipe: IO[bytes]) -> None:
         raise
     stream.flush()
     stream.disconnect()
+    return event is not None
+
+
+def _import_writer() -> None:
+    """Rerun and the recording's writer, imported before the first spec comes: a process started
+    ahead of its session (:func:`cell.recorder_pool.prewarm`) is ready when it does."""
+    import rerun  # noqa: F401
+
+    import cell.recording_log  # noqa: F401
+    import motion.kinematics  # noqa: F401
 
 
 def main() -> int:
-    """Record from stdin; the summary line on stdout. Returns the exit status (1: failed)."""
+    """Record from stdin, one recording after another; a summary line on stdout after each.
+    Returns the exit status (1: a recording failed)."""
     summary = os.fdopen(os.dup(sys.stdout.fileno()), "w")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints must not hide the summary
     pipe = sys.stdin.buffer
     error = None
     try:
-        spec = read_message(pipe)
-        if isinstance(spec, RecordingSpec):
-            record(spec, pipe)
-    except Exception:
+        _import_writer()
+    except Exception:  # told with the first recording's summary: the cell logs it
         error = traceback.format_exc()[-MAX_ERROR_CHARS:]
-    with contextlib.suppress(OSError):  # the cell is gone: nobody to tell
-        summary.write(json.dumps({"cpu_s": time.process_time(), "error": error}) + "\n")
+    startup_cpu_s = time.process_time()
+    while isinstance(spec := read_message(pipe), RecordingSpec):
+        started = time.process_time()
+        ended = False
+        try:
+            if error is None:
+                ended = record(spec, pipe)
+        except Exception:
+            error = traceback.format_exc()[-MAX_ERROR_CHARS:]
+        line = {"cpu_s": time.process_time() - started, "startup_cpu_s": startup_cpu_s, "error": error}
+        startup_cpu_s = 0.0  # charged to the first recording only
+        try:
+            summary.write(json.dumps(line) + "\n")
+            summary.flush()
+        except OSError:  # the cell is gone: nobody to tell
+            break
+        if error or not ended:
+            break
+    with contextlib.suppress(OSError):
         summary.close()
     return 1 if error else 0
 
@@ -83,6 +113,5 @@ if __name__ == "__main__":
         with contextlib.suppress(OSError):
             stream.flush()
     # The recording is closed and the summary written: the interpreter's teardown (Rerun's and
-    # the libraries' exit hooks, about 0.16 s that the session's end would wait for) has nothing
-    # left to do.
+    # the libraries' exit hooks, about 0.16 s) has nothing left to do.
     os._exit(status)

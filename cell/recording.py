@@ -1,11 +1,12 @@
 """``--record``: a session's events written to ``runs/<session>/session.rrd`` for Rerun.
 
 The recorder is one more subscriber of the event stream. It only queues each event; a thread of
-its own pickles them down a pipe to the recorder's own process (:mod:`cell.recorder_process`),
-which converts and writes them (:mod:`cell.recording_log`). So recording adds no work to the
-controller's loop, Rerun's conversions never hold the controller's GIL, and recording never changes
-what the cell does. A failure to record (a full disk, a Rerun error) is logged once and recording
-stops; the cell runs on. Rerun is an optional extra (``pip install 'pickcell[record]'``): without it
+its own pickles them down a pipe to the recorder's own process (:mod:`cell.recorder_process`,
+started once and kept between sessions by :mod:`cell.recorder_pool`), which converts and writes
+them (:mod:`cell.recording_log`). So recording adds no work to the controller's loop, Rerun's
+conversions never hold the controller's GIL, and recording never changes what the cell does. A
+failure to record (a full disk, a Rerun error) is logged once and recording stops; the cell runs
+on. Rerun is an optional extra (``pip install 'pickcell[record]'``): without it
 ``--record`` fails before the session starts, with one line saying how to install it.
 """
 
@@ -13,20 +14,17 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
-import json
 import logging
-import os
 import pickle
 import queue
 import struct
-import subprocess
-import sys
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
+from cell import recorder_pool
 from cell.config import CellConfig
 from cell.events import CellEvent, Detected
 from cell.hand import hand_model
@@ -40,9 +38,8 @@ log = logging.getLogger(__name__)
 RECORDING = "session.rrd"
 MAX_BACKLOG = 64  # events queued for the writer beyond which frames are left out
 CLOSE_TIMEOUT_S = 60.0  # the longest a session's end waits for the writer [s]
+SUMMARY_WAIT_S = 5.0  # the longest a failed recording waits for its process's last line [s]
 INSTALL_HINT = "recording needs Rerun, an optional extra: pip install 'pickcell[record]'"
-RECORDER_MODULE = "cell.recorder_process"
-RECORDER_NICE = 10  # the recorder's process yields the cores to the cell's (it shares no GIL with it)
 _LENGTH = struct.Struct("<Q")  # each message on the pipe: its length [bytes], then its pickle
 
 
@@ -77,11 +74,13 @@ class RecordingSpec:
 
 @dataclass(frozen=True)
 class RecordingCost:
-    """What a recording cost: the recorder process's CPU time, Rerun's writer threads and its
-    start-up included [s]; the cell's own CPU time spent pickling the events down the pipe [s];
+    """What a recording cost: the recorder process's CPU time for this recording, Rerun's writer
+    threads included [s]; its start-up's CPU time, if this recording started the process (0 for
+    one it was kept for) [s]; the cell's own CPU time spent pickling the events down the pipe [s];
     the frames left out."""
 
     process_cpu_s: float
+    startup_cpu_s: float
     feeder_cpu_s: float
     dropped_frames: int
 
@@ -97,7 +96,7 @@ def recording_spec(folder: Path, config: CellConfig, drivers: CellDrivers) -> Re
     # The drivers' robot, not the config's arm.robot: a real arm's driver names it itself.
     hand = hand_model(robot_spec(model.robot).gripper, config.perception, config.motion)
     return RecordingSpec(
-        folder / RECORDING,
+        (folder / RECORDING).absolute(),  # the process may have been started in another directory
         folder.name,
         config.layout,
         model.robot,
@@ -125,34 +124,26 @@ def read_message(pipe: IO[bytes]) -> Any:
     return pickle.loads(data) if len(data) == size else None
 
 
+@dataclass(frozen=True)
+class EndOfRecording:
+    """The message after a recording's last event: the process writes its summary and waits for
+    the next recording's spec."""
+
+
 class SessionRecorder:
-    """Subscriber: every event into ``spec.path``, written by a process of its own."""
+    """Subscriber: every event into ``spec.path``, written by a recorder's process of its own
+    (:mod:`cell.recorder_pool`: kept between sessions)."""
 
     def __init__(self, spec: RecordingSpec) -> None:
         self.path = spec.path
         self._queue: queue.SimpleQueue[CellEvent | None] = queue.SimpleQueue()
         self._failed = False
+        self._summary: dict[str, Any] | None = None
         self.dropped_frames = 0
         self._feeder_cpu_s = 0.0
-        # A session of its own: a Ctrl-C at the terminal goes to the cell, which ends the session
-        # and then this recording; the process also ends when its pipe does (the cell died).
-        # -P: nothing in the working directory shadows the installed packages.
-        self._process = subprocess.Popen(
-            [sys.executable, "-P", "-m", RECORDER_MODULE],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            start_new_session=True,
-        )
-        with contextlib.suppress(OSError):  # it exited already: its summary says why
-            nice = max(RECORDER_NICE, os.getpriority(os.PRIO_PROCESS, 0))  # never above the cell's
-            os.setpriority(os.PRIO_PROCESS, self._process.pid, nice)
-        assert self._process.stdin is not None and self._process.stdout is not None
-        self._pipe = self._process.stdin
-        # Its stdout is read as it comes, so a long last line (a traceback) or a library's stray
-        # output can never fill the pipe and hold the process from exiting.
-        self._output: list[bytes] = []
-        self._reader = threading.Thread(target=self._collect, args=(self._process.stdout,), daemon=True)
-        self._reader.start()
+        self._recorder = recorder_pool.take()
+        self._process = self._recorder.popen
+        self._pipe = self._recorder.pipe
         self._thread = threading.Thread(target=self._feed, args=(spec,), name="recorder-feeder", daemon=True)
         self._thread.start()
 
@@ -167,65 +158,72 @@ class SessionRecorder:
         self._queue.put(event)
 
     def close(self) -> RecordingCost:
-        """Write what is queued, then close the file (call once, after the session's end).
+        """Write what is queued, then close the file (call once, after the session's end); the
+        recorder's process is kept for the next session if it finished in time.
 
         Returns:
             What the recording cost."""
         self._queue.put(None)
         deadline = time.monotonic() + CLOSE_TIMEOUT_S
         self._thread.join(CLOSE_TIMEOUT_S)
-        try:
-            self._process.wait(max(0.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
+        summary = self._summary or self._recorder.summary(deadline - time.monotonic())
+        if summary is None and self._process.poll() is None:
             log.error("the recording %s did not finish writing within %.0f s", self.path, CLOSE_TIMEOUT_S)
-            self._process.kill()
-            self._process.wait()
+            self._failed = True  # the feeder, if still writing, fails on the closed pipe: told here
+            self._recorder.kill()
+        elif summary is None and not self._failed:
+            log.error(
+                "recording to %s failed: its process exited with status %s", self.path, self._process.wait()
+            )
         self._thread.join()  # a feeder that was still writing ends with the pipe
-        summary = self._read_summary()
+        summary = summary or {}
         if summary.get("error") and not self._failed:
             log.error("recording to %s failed:\n%s", self.path, summary["error"])
         if self.dropped_frames:
             log.warning(
                 "the recording %s left out %d frames (its writer fell behind)", self.path, self.dropped_frames
             )
-        return RecordingCost(float(summary.get("cpu_s", 0.0)), self._feeder_cpu_s, self.dropped_frames)
+        if summary and not summary.get("error") and not self._failed:
+            recorder_pool.give_back(self._recorder)
+        else:
+            self._recorder.end(recorder_pool.EXIT_WAIT_S)
+        return RecordingCost(
+            float(summary.get("cpu_s", 0.0)),
+            float(summary.get("startup_cpu_s", 0.0)),
+            self._feeder_cpu_s,
+            self.dropped_frames,
+        )
 
     def _feed(self, spec: RecordingSpec) -> None:
         # Not at a lower priority: this thread holds the GIL while it pickles, and one that the
         # kernel preempts while holding it stalls the controller (measured on the thread that
         # converted the events itself: 19 % overhead at nice 10 against 1 % at 0).
-        start = time.thread_time()
+        start, ended = time.thread_time(), False
         try:
             write_message(self._pipe, spec)
             while (event := self._queue.get()) is not None:
                 write_message(self._pipe, event)
-        except OSError:  # the recorder's process ended: it says why at its end
-            self._failed = True
-            self._process.wait()
-            why = self._read_summary().get("error") or f"it exited with status {self._process.returncode}"
-            log.error("recording to %s failed; the session goes on unrecorded:\n%s", self.path, why)
-        except Exception:  # an event that would not pickle: a bug, but the session goes on
-            self._failed = True
-            log.exception("recording to %s failed; the session goes on unrecorded", self.path)
+            ended = True  # the session's end came: nothing more will be queued
+            write_message(self._pipe, EndOfRecording())
+        except OSError:  # the process ended: it says why at its end (or close() killed it)
+            if not self._failed:
+                self._failed = True
+                self._process.wait()
+                self._summary = self._recorder.summary(SUMMARY_WAIT_S)
+                error = (self._summary or {}).get("error")
+                why = error or f"it exited with status {self._process.returncode}"
+                log.error("recording to %s failed; the session goes on unrecorded:\n%s", self.path, why)
+        except Exception:
+            if not self._pipe.closed:  # an event that would not pickle: a bug, but the session goes on
+                self._failed = True
+                log.exception("recording to %s failed; the session goes on unrecorded", self.path)
+                # Its pipe ends mid-recording: the process flushes what it wrote (the recording
+                # stays readable up to here), says so and exits.
+                with contextlib.suppress(OSError):
+                    self._pipe.close()
+            # else close() killed the process (and closed its pipe) while this wrote: it told why
         finally:
             self._feeder_cpu_s = time.thread_time() - start
-            with contextlib.suppress(OSError):  # a broken pipe: its buffer cannot be flushed
-                self._pipe.close()
-        if self._failed:
+        if self._failed and not ended:
             while self._queue.get() is not None:  # what came meanwhile, up to the session's end
                 pass
-
-    def _collect(self, out: IO[bytes]) -> None:
-        """Every line of the recorder process's stdout, until it ends."""
-        with out:
-            self._output.extend(out)
-
-    def _read_summary(self) -> dict[str, Any]:
-        """The recorder process's last line (its CPU time, its error if it failed), once it has
-        exited."""
-        self._reader.join()
-        lines = b"".join(self._output).decode(errors="replace").splitlines()
-        try:
-            return dict(json.loads(lines[-1])) if lines else {}
-        except ValueError:
-            return {}

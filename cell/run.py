@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from cell import recorder_pool
 from cell.bus_link import BusLink, attached_bus
 from cell.config import CellConfig
 from cell.detection_images import DetectionImages
@@ -200,6 +201,7 @@ def run_session(
     """
     if record:
         require_rerun()
+        recorder_pool.prewarm()  # its imports overlap the drivers' start-up; kept between sessions
     config = config.with_world(objects=objects)
     drivers = build_drivers(config)
     if record:
