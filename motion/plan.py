@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
@@ -399,7 +399,8 @@ def plan_pick(
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
     start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
     # The fingers move to the grasp's opening during the pre-grasp move where they get there
-    # before it ends (else the approach would wait for them, its hand-over lost).
+    # before it ends (else the approach would wait for them, its hand-over lost) and that move is
+    # clear with them anywhere on the way.
     overlap = gripper_move_s(spec.gripper, start_width, width) <= pregrasp.duration
     steps = [
         Step(StepName.OPEN, gripper="open", width_m=width, overlap=overlap),
@@ -412,18 +413,37 @@ def plan_pick(
         Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
     ]
     if collision is not None:
-        checked = [StepName.LIFT, StepName.TRANSFER]
-        if overlap:
-            # The sweep from where the fingers are to the grasp's opening: checked at the wider of
-            # the two; where that is not clear they open first.
-            collision.set_opening(max(start_width, width))
-            try:
-                check_collisions(collision, steps[1], params.collision_step_s)
-                checked.append(StepName.PREGRASP)
-            except PlanCollision:
-                steps[0] = Step(StepName.OPEN, gripper="open", width_m=width)
-        check_plan(collision, steps, width, release_width, params, skip=tuple(checked))
+        swept = fingers_beside_first_move(collision, steps, start_width, width, params)
+        check_plan(
+            collision, steps, width, release_width, params, skip=(StepName.LIFT, StepName.TRANSFER, *swept)
+        )
     return PickPlan(steps=steps, grasp_yaw=yaw, T_grasp=T_grasp)
+
+
+def fingers_beside_first_move(
+    collision: CellCollisionModel, steps: list[Step], from_m: float, to_m: float, params: PlanParams
+) -> tuple[StepName, ...]:
+    """Check the sweep of a gripper step planned beside the next motion (``steps[0]`` with
+    ``overlap``, ``steps[1]`` the motion) while the fingers go from ``from_m`` to ``to_m`` [m]:
+    the whole motion at openings from one to the other, no further apart than a finger is thick
+    (so the finger boxes cover all they sweep); where that is not clear, the fingers move first
+    (``steps[0]`` without ``overlap``).
+
+    Returns:
+        The motion's name if it was checked here (its end opening included), else ()."""
+    if not steps[0].overlap:
+        return ()
+    finger_m = collision.hand.spec.finger_size_m[0]
+    travel = abs(to_m - from_m) / 2.0  # each finger's [m]
+    openings = np.linspace(from_m, to_m, max(2, int(np.ceil(travel / finger_m)) + 1))
+    try:
+        for width in sorted(openings, reverse=True):  # the widest first: where a collision is likeliest
+            collision.set_opening(float(width))
+            check_collisions(collision, steps[1], params.collision_step_s)
+    except PlanCollision:
+        steps[0] = replace(steps[0], overlap=False)
+        return ()
+    return (StepName(steps[1].name),)
 
 
 def check_plan(

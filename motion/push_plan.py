@@ -1,7 +1,8 @@
 """Linear pushes, checked in full before anything moves, with the pick plan's pieces.
 
-close the fingers -> pre-grasp back along the hand's approach axis -> straight in to the push's
-start -> the push stroke along the floor -> straight back out -> joint move back to observe.
+close the fingers (during the move to the pre-grasp where that sweep is clear) -> pre-grasp back
+along the hand's approach axis -> straight in to the push's start -> the push stroke along the
+floor -> straight back out -> joint move back to observe.
 """
 
 from __future__ import annotations
@@ -11,7 +12,16 @@ import numpy as np
 from core import StepName
 from motion.collision import CellCollisionModel
 from motion.kinematics import ArmKinematics
-from motion.plan import FloatArray, PickPlan, PlanParams, Step, check_plan, from_start_or_home
+from motion.plan import (
+    FloatArray,
+    PickPlan,
+    PlanParams,
+    Step,
+    check_plan,
+    fingers_beside_first_move,
+    from_start_or_home,
+    gripper_move_s,
+)
 from motion.trajectory import cartesian_line, joint_move
 
 PUSH_ACCEL_M_S2 = 1.0  # the push stroke is contact: it speeds up no harder than this [m/s^2]
@@ -24,6 +34,7 @@ def plan_push(
     T_start: FloatArray,
     end_position: FloatArray,
     params: PlanParams | None = None,
+    width_now_m: float | None = None,
 ) -> PickPlan:
     """A linear push, checked: close the fingers, joint move to the pre-grasp distance back along
     the hand's approach axis, straight in to ``T_start`` (4, 4; the TCP at push height, vertical or
@@ -31,7 +42,9 @@ def plan_push(
     move back to observe.
 
     The fingers are closed throughout (the collision model's fingers at the closed width plus
-    the hand's margin); the push line runs at half the line speed.
+    the hand's margin); the push line runs at half the line speed. They close during the move to
+    the pre-grasp where they get there before it ends and that move is clear with them anywhere
+    from their opening now, ``width_now_m`` [m] (None: fully open), to closed; else before it.
 
     Raises:
         Unreachable, LimitViolation, PlanCollision: The first check that fails.
@@ -43,7 +56,7 @@ def plan_push(
         params,
         q_start,
         lambda q_above, T_above, T_down: _push_from(
-            kin, collision, q_start, q_above, T_above, T_down, end_position, params
+            kin, collision, q_start, q_above, T_above, T_down, end_position, params, width_now_m
         ),
     )
 
@@ -57,6 +70,7 @@ def _push_from(
     T_down: FloatArray,
     end_position: FloatArray,
     params: PlanParams,
+    width_now_m: float | None,
 ) -> PickPlan:
     """:func:`plan_push` from the backed-off pose ``T_above`` (joints ``q_above``), checked."""
     spec, dt, scale = kin.spec, params.control_dt_s, params.speed_scale
@@ -72,10 +86,13 @@ def _push_from(
     push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, stroke_accel, "push")
     rise = cartesian_line(kin, push.positions[-1], T_end, T_rise, dt, speed, accel, "lift")
     closed = spec.gripper.closed_width_m
+    start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
+    pregrasp = joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")
+    overlap = gripper_move_s(spec.gripper, start_width, closed) <= pregrasp.duration
     plan = PickPlan(
         steps=[
-            Step(StepName.CLOSE, gripper="close"),
-            Step(StepName.PREGRASP, joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")),
+            Step(StepName.CLOSE, gripper="close", overlap=overlap),
+            Step(StepName.PREGRASP, pregrasp),
             Step(StepName.APPROACH, down),
             Step(StepName.PUSH, push),
             Step(StepName.LIFT, rise),
@@ -87,5 +104,7 @@ def _push_from(
         grasp_yaw=float(np.arctan2(T_down[1, 0], T_down[0, 0])),
         T_grasp=T_down,
     )
-    check_plan(collision, plan.steps, closed, closed, params)
+    if collision is not None:
+        swept = fingers_beside_first_move(collision, plan.steps, start_width, closed, params)
+        check_plan(collision, plan.steps, closed, closed, params, skip=swept)
     return plan

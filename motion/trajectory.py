@@ -171,6 +171,12 @@ def refine(kin: ArmKinematics, q: FloatArray, T: FloatArray) -> FloatArray:
 
 
 RETIME_SLACK = 1.05  # a retimed line keeps this much below the fastest joint's limit
+# A smooth path's accelerations fall with the square of a retime's slow-down; a path with a kink
+# (a joint clipped at its limit, a redundant arm's null space turning on a sample) keeps a jump in
+# joint velocity whose acceleration falls only as fast as the speed. A retimed line whose
+# acceleration excess fell by less than the slow-down to this power is such a path: it is refused,
+# for another grasp or branch, instead of crawling (its ever denser IK samples cost seconds).
+KINK_EXPONENT = 1.5
 
 
 def cartesian_line(
@@ -185,6 +191,7 @@ def cartesian_line(
     end_speed: float = 0.0,
     retimes: int = 3,
     start_speed: float = 0.0,
+    accel_bound: float = np.inf,
 ) -> JointTrajectory:
     """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
 
@@ -199,7 +206,9 @@ def cartesian_line(
     A line whose joints would outrun their speed or acceleration limits (near a singularity, or a
     fast line the wrist cannot follow) is planned once more, slower by the ratio it exceeded them
     (its end speeds too, so the hand-overs stay), up to ``retimes`` times (finite differences of
-    the IK samples do not scale exactly with the time law).
+    the IK samples do not scale exactly with the time law), while its accelerations fall as a
+    smooth path's do (``accel_bound``: the most the acceleration ratio of a retimed line may keep;
+    see :data:`KINK_EXPONENT`).
 
     Raises:
         Unreachable: IK fails along the line.
@@ -241,9 +250,10 @@ def cartesian_line(
     secants, accelerations = secant_rates(positions, dt, velocities[0], velocities[-1])
     velocity_ratio = float((np.abs(secants).max(axis=0) / limits.velocity).max())
     accel_ratio = float((np.abs(accelerations).max(axis=0) / limits.acceleration).max())
-    if max(velocity_ratio, accel_ratio) > 1.0 and retimes > 0:
-        # Near a singularity the joints outrun the TCP: the same path, slower, within the limits.
-        k = RETIME_SLACK * max(velocity_ratio, float(np.sqrt(accel_ratio)))
+    # Near a singularity the joints outrun the TCP: the same path, slower, within the limits.
+    k = RETIME_SLACK * max(velocity_ratio, float(np.sqrt(accel_ratio)))
+    kinked = accel_ratio > max(1.0, accel_bound)
+    if max(velocity_ratio, accel_ratio) > 1.0 and retimes > 0 and not kinked:
         return cartesian_line(
             kin,
             q_start,
@@ -256,6 +266,7 @@ def cartesian_line(
             end_speed / k,
             retimes=retimes - 1,
             start_speed=start_speed / k,
+            accel_bound=accel_ratio / k**KINK_EXPONENT,
         )
     for kind, values, limit in (
         ("velocity", secants, limits.velocity),

@@ -9,9 +9,10 @@ import pytest
 
 from core import StepName
 from core.gripper import HandModel, grasp_frame
-from motion.collision import CellCollisionModel, layout_boxes
+from motion.collision import CellBox, CellCollisionModel, layout_boxes
 from motion.errors import MotionError
 from motion.plan import Carry, PlanParams, plan_pick
+from motion.push_plan import plan_push
 from tests.motion.sampled import assert_within
 from tests.motion.test_ik import cell
 
@@ -106,3 +107,41 @@ def test_the_transfer_is_as_low_as_the_carried_object_clears_the_bins() -> None:
     )  # type: ignore[union-attr]
     assert collision.held_collision(q_low, (0.06, 0.06), 0.12, []) is not None
     assert collision.held_collision(q_low, (0.06, 0.06), 0.0, []) is None
+
+
+def test_the_fingers_close_beside_a_pushs_first_move_only_where_that_sweep_is_clear() -> None:
+    """A push's fingers close during its move to the pre-grasp; a post that the fingers touch
+    anywhere on their way, where that move starts, makes them close first."""
+    kin, layout = cell("ur5")
+    gripper = kin.spec.gripper
+    hand = HandModel(gripper, approach_m=PlanParams().pregrasp_height_m)
+    b = layout.pick_bin  # type: ignore[attr-defined]
+    start = np.array([*b.center, b.floor_thickness + 0.02])
+    T_start, end = grasp_frame(start, 0.3, 0.0), start + np.array([0.06, 0.0, 0.0])
+    q0 = np.array(kin.spec.observe)
+    T0 = kin.fk(q0)
+    beside_open_finger = np.eye(4)
+    beside_open_finger[:3, 3] = T0[:3, 3] + T0[:3, 0] * (gripper.max_width_m / 2 + 0.004)
+    boxes = layout_boxes(layout)
+    post = CellBox("post", (0.004, 0.004, 0.004), beside_open_finger)
+    with_post = CellCollisionModel(kin, [*boxes, post], hand)
+    with_post.set_opening(gripper.max_width_m)
+    assert with_post.first_collision(q0) is not None
+    with_post.set_opening(gripper.closed_width_m)
+    assert with_post.first_collision(q0) is None
+
+    clear = CellCollisionModel(kin, boxes, hand)
+    beside = plan_push(kin, clear, q0, T_start, end, PlanParams(), gripper.max_width_m)
+    first = plan_push(kin, with_post, q0, T_start, end, PlanParams(), gripper.max_width_m)
+    closed = plan_push(kin, with_post, q0, T_start, end, PlanParams(), gripper.closed_width_m)
+    assert [s.name for s in beside.steps[:2]] == [StepName.CLOSE, StepName.PREGRASP]
+    assert beside.steps[0].overlap and not first.steps[0].overlap and closed.steps[0].overlap
+
+    # A post that only the fingers on their way reach, neither the open nor the closed ones.
+    on_the_way = np.eye(4)
+    on_the_way[:3, 3] = T0[:3, 3] - T0[:3, 0] * (gripper.max_width_m / 4 + gripper.finger_size_m[0] / 2)
+    between = CellCollisionModel(kin, [*boxes, CellBox("post", (0.004, 0.004, 0.004), on_the_way)], hand)
+    for width, hits in ((gripper.max_width_m, False), (gripper.max_width_m / 2, True), (0.0, False)):
+        between.set_opening(width)
+        assert (between.first_collision(q0) is not None) == hits
+    assert not plan_push(kin, between, q0, T_start, end, PlanParams(), gripper.max_width_m).steps[0].overlap

@@ -3,15 +3,20 @@
 from __future__ import annotations
 
 import itertools
+from typing import Any
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from motion import trajectory
 from motion.errors import LimitViolation
+from motion.ik import solve_from
 from motion.robots import robot_spec
-from motion.trajectory import concatenate, joint_move
+from motion.trajectory import cartesian_line, concatenate, joint_move, line_duration
+from tests.motion.sampled import assert_within
+from tests.motion.test_ik import cell
 
 UR5 = robot_spec("ur5")
 YUMI = robot_spec("yumi")
@@ -66,3 +71,37 @@ def test_a_displacement_on_ruckigs_profile_boundary_still_plans() -> None:
     move = joint_move(start, goal, spec.limits, spec.arm_joints, 0.008)
     np.testing.assert_allclose(move.positions[-1], goal, atol=1e-6)
     assert move.duration == pytest.approx(0.4, abs=0.01)
+
+
+def test_a_line_too_fast_for_its_joints_is_retimed_and_a_kinked_one_refused_at_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A smooth line its joints cannot follow at the speed asked runs slower, within the limits
+    read off its samples; a line with a kink in its joint path (here: a start 2 mrad off the
+    line's first pose, a jump no time law removes) is refused after one retime, not crawled."""
+    kin, _ = cell("ur5")
+    q0 = np.array(kin.spec.observe)
+    T0 = kin.fk(q0)
+    T1 = T0.copy()
+    T1[:3, 3] += np.array([0.0, 0.0, -0.10])
+    dt = 1.0 / 120.0
+    slowed = cartesian_line(kin, q0, T0, T1, dt, 4.0, 160.0, "line")  # far faster than its joints allow
+    assert slowed.duration > line_duration(0.10, 4.0, 160.0) * 2
+    assert_within([slowed], kin.limits)
+
+    solves = 0
+
+    def counted(*args: Any) -> Any:
+        nonlocal solves
+        solves += 1
+        return solve_from(*args)
+
+    monkeypatch.setattr(trajectory, "solve_from", counted)
+    cartesian_line(kin, q0, T0, T1, dt, 0.25, 2.0, "line")
+    smooth = solves
+    kinked = q0.copy()
+    kinked[3] += 0.002
+    solves = 0
+    with pytest.raises(LimitViolation):
+        cartesian_line(kin, kinked, T0, T1, dt, 0.25, 2.0, "line")
+    assert solves < 5 * smooth  # one retime (three, each slower and denser, before: 48 times)

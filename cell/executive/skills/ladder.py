@@ -106,8 +106,9 @@ class PushRung(Rung):
         finally:
             rig.charge(time.perf_counter() - t0)
         q = (await rig.arm.joint_state()).position
+        width_now = await rig.gripper.width()
         for push in pushes:
-            plan = plan_one_push(rig, q, push, attempt.refusals)
+            plan = plan_one_push(rig, q, push, attempt.refusals, width_now)
             if plan is not None:
                 attempt.plan, attempt.push = plan, push
                 return Outcome.PUSH_PLANNED
@@ -128,15 +129,22 @@ RUNGS: tuple[type[Rung], ...] = (GraspRung, GraspOtherRung, PushRung, LeaveRung)
 
 
 def plan_one_push(
-    rig: Rig, q: FloatArray, push: Push, refusals: list[tuple[FailureKind, str]]
+    rig: Rig, q: FloatArray, push: Push, refusals: list[tuple[FailureKind, str]], width_now_m: float | None
 ) -> PickPlan | None:
-    """The checked motion of ``push`` from joints ``q``, or None (its refusal appended)."""
+    """The checked motion of ``push`` from joints ``q``, the fingers ``width_now_m`` [m] apart
+    (None: fully open), or None (its refusal appended)."""
     from core.gripper import grasp_frame
 
     t0 = time.perf_counter()
     try:
         return plan_push(
-            rig.kin, rig.collision, q, grasp_frame(push.start, push.yaw, push.tilt), push.end, rig.motion
+            rig.kin,
+            rig.collision,
+            q,
+            grasp_frame(push.start, push.yaw, push.tilt),
+            push.end,
+            rig.motion,
+            width_now_m,
         )
     except MotionError as exc:
         refusals.append((exc.kind, str(exc)))

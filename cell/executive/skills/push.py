@@ -1,4 +1,5 @@
-"""``pushing``: run a push's plan — close, above the start, down, along the floor — then rise.
+"""``pushing``: run a push's plan — close (beside the move above the start where the plan says
+so), above the start, down, along the floor — then rise.
 
 The object pushes back: the arm may end the push off its planned joints (an object that would
 not slide, a wedge against a wall). So the rise is planned afresh from the joints measured after
@@ -16,6 +17,7 @@ from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.execute import run_recorded
 from cell.executive.skills.plan import leave_view
+from cell.executive.steps import Beside
 from cell.executive.table import Outcome
 from core import StepName
 from motion.plan import Step, check_collisions
@@ -32,8 +34,16 @@ class ExecutePush(Skill):
         rig, attempt = ctx.rig, ctx.scene.current_attempt()
         record, motion = attempt.record, rig.motion
         steps = [s for s in attempt.steps if s.name not in (StepName.LIFT, StepName.RETREAT)]
-        for step in steps:
-            await run_recorded(ctx, step)
+        beside = Beside()
+        try:
+            for step in steps:
+                if step.overlap:  # the fingers close beside the move to the pre-grasp (both timed)
+                    await beside.start(run_recorded(ctx, step))
+                    continue
+                await run_recorded(ctx, step)
+                await beside.join()
+        finally:
+            await beside.cancel()
         q = (await rig.arm.joint_state()).position
         pushed = steps[-1].trajectory
         if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]

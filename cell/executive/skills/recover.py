@@ -13,9 +13,11 @@ from collections.abc import Mapping, Sequence
 
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
+from cell.executive.skills.plan import leave_view
 from cell.executive.steps import come_to_rest, run_step
 from cell.executive.table import Outcome
-from core import FailureKind, StepName
+from core import DriverError, ExecutionOutcome, FailureKind, StepName
+from motion.plan import Step
 
 
 class Recover(Skill):
@@ -35,12 +37,16 @@ class Recover(Skill):
 
 
 class OpenGripper(Skill):
-    """Open the fingers fully (let go of whatever they may hold)."""
+    """Open the fingers to the attempt's approach opening (what its approach and lift were
+    checked at, so a retract along the lift is too; whatever that grasp closed on fits between
+    them), fully without a pick plan."""
 
     name = "open_gripper"
 
     async def run(self, ctx: SkillContext) -> Outcome:
-        await ctx.rig.gripper.open(ctx.rig.kin.spec.gripper.max_width_m)
+        rig, plan = ctx.rig, ctx.scene.current_attempt().plan
+        opens = [s.width_m for s in plan.steps if s.name == StepName.OPEN] if plan is not None else []
+        await rig.gripper.open(opens[0] if opens else rig.kin.spec.gripper.max_width_m)
         return Outcome.RECOVERED
 
 
@@ -59,10 +65,24 @@ class Retract(Skill):
 
 
 class ReturnToObserve(Skill):
-    """Joint move back to the observe pose, out of the camera's view."""
+    """Joint move back toward observe, out of the camera's view. With concurrency on it ends, at
+    rest, where the arm first leaves the view where that move is clear of the cell (the next frame
+    is taken there and the next action starts from there, as after a push); else at observe."""
 
     name = "return_to_observe"
 
     async def run(self, ctx: SkillContext) -> Outcome:
-        await ctx.rig.move_to_observe()
+        """Raises:
+        DriverError: The move did not complete."""
+        rig = ctx.rig
+        if rig.params.concurrency and rig.calibration is not None:
+            q = (await rig.arm.joint_state()).position
+            out = leave_view(rig, q, await rig.gripper.width())
+            if out is not None:
+                step = Step(StepName.RETREAT, out)
+                run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
+                if run.outcome is not ExecutionOutcome.COMPLETED:
+                    raise DriverError(rig.arm.name, f"return toward observe ended {run.outcome.value}")
+                return Outcome.RECOVERED
+        await rig.move_to_observe()
         return Outcome.RECOVERED

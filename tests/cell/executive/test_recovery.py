@@ -40,8 +40,10 @@ def test_a_recovery_skill_from_a_test_module_runs_after_an_empty_grasp_through_c
     first, *rest = cell.records("attempt")
     assert first["failure"] == "empty_grasp"
     assert first["recovery"] == ["open_gripper", probe, "retract", "return_to_observe"]
-    gripper = cell.arm.spec.gripper
-    assert [(1, "empty_grasp", gripper.max_width_m)] == recovery_probe.RUNS  # ran after open_gripper
+    # It ran after open_gripper, which opened to the attempt's approach opening.
+    opening = cell.arm.spec.gripper.clamp_width(first["grasp"]["opening_m"])
+    [(index, kind, width)] = recovery_probe.RUNS
+    assert (index, kind) == (1, "empty_grasp") and width == pytest.approx(opening, abs=1e-4)
     assert rest and all(a["recovery"] == [] for a in rest)  # only after the failure it is bound to
     assert config.controller.recovery["slip"] == ("open_gripper", "return_to_observe")  # defaults stay
 
