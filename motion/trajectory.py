@@ -174,9 +174,13 @@ RETIME_SLACK = 1.05  # a retimed line keeps this much below the fastest joint's 
 # A smooth path's accelerations fall with the square of a retime's slow-down; a path with a kink
 # (a joint clipped at its limit, a redundant arm's null space turning on a sample) keeps a jump in
 # joint velocity whose acceleration falls only as fast as the speed. A retimed line whose
-# acceleration excess fell by less than the slow-down to this power is such a path: it is refused,
-# for another grasp or branch, instead of crawling (its ever denser IK samples cost seconds).
+# acceleration excess fell by less than the slow-down to this power is such a path: it is retimed
+# again by its acceleration excess itself (what that takes, if the acceleration falls as the
+# speed), but never to more than MAX_KINK_SLOWDOWN times slower than the speed first asked; past
+# that it is refused, for another grasp or branch, instead of crawling (its ever denser IK samples
+# cost seconds of planning).
 KINK_EXPONENT = 1.5
+MAX_KINK_SLOWDOWN = 4.0
 
 
 def cartesian_line(
@@ -192,6 +196,7 @@ def cartesian_line(
     retimes: int = 3,
     start_speed: float = 0.0,
     accel_bound: float = np.inf,
+    slowdown: float = 1.0,
 ) -> JointTrajectory:
     """Straight TCP line from ``T_start`` to ``T_end`` (same orientation), by IK at every sample.
 
@@ -206,9 +211,11 @@ def cartesian_line(
     A line whose joints would outrun their speed or acceleration limits (near a singularity, or a
     fast line the wrist cannot follow) is planned once more, slower by the ratio it exceeded them
     (its end speeds too, so the hand-overs stay), up to ``retimes`` times (finite differences of
-    the IK samples do not scale exactly with the time law), while its accelerations fall as a
-    smooth path's do (``accel_bound``: the most the acceleration ratio of a retimed line may keep;
-    see :data:`KINK_EXPONENT`).
+    the IK samples do not scale exactly with the time law). A retimed line whose accelerations
+    did not fall as a smooth path's do (``accel_bound``: the most its acceleration ratio may keep)
+    has a kink: it is retimed by its acceleration ratio, while the whole slow-down (``slowdown``:
+    how many times slower than first asked this line is) stays within
+    :data:`MAX_KINK_SLOWDOWN`; see :data:`KINK_EXPONENT`.
 
     Raises:
         Unreachable: IK fails along the line.
@@ -251,9 +258,13 @@ def cartesian_line(
     velocity_ratio = float((np.abs(secants).max(axis=0) / limits.velocity).max())
     accel_ratio = float((np.abs(accelerations).max(axis=0) / limits.acceleration).max())
     # Near a singularity the joints outrun the TCP: the same path, slower, within the limits.
-    k = RETIME_SLACK * max(velocity_ratio, float(np.sqrt(accel_ratio)))
     kinked = accel_ratio > max(1.0, accel_bound)
-    if max(velocity_ratio, accel_ratio) > 1.0 and retimes > 0 and not kinked:
+    k = RETIME_SLACK * max(velocity_ratio, accel_ratio if kinked else float(np.sqrt(accel_ratio)))
+    if (
+        max(velocity_ratio, accel_ratio) > 1.0
+        and retimes > 0
+        and (not kinked or slowdown * k <= MAX_KINK_SLOWDOWN)
+    ):
         return cartesian_line(
             kin,
             q_start,
@@ -267,11 +278,12 @@ def cartesian_line(
             retimes=retimes - 1,
             start_speed=start_speed / k,
             accel_bound=accel_ratio / k**KINK_EXPONENT,
+            slowdown=slowdown * k,
         )
-    for kind, values, limit in (
-        ("velocity", secants, limits.velocity),
-        ("acceleration", accelerations, limits.acceleration),
-    ):
+    checks = [("velocity", secants, limits.velocity), ("acceleration", accelerations, limits.acceleration)]
+    if kinked:  # what refused it
+        checks = [("acceleration (a kink in the joint path)", accelerations, limits.acceleration)]
+    for kind, values, limit in checks:
         over = np.abs(values).max(axis=0) - limit
         if (over > 0).any():
             j = int(np.argmax(over))

@@ -97,11 +97,12 @@ def test_a_line_too_fast_for_its_joints_is_retimed_and_a_kinked_one_refused_at_o
         return solve_from(*args)
 
     monkeypatch.setattr(trajectory, "solve_from", counted)
-    cartesian_line(kin, q0, T0, T1, dt, 0.25, 2.0, "line")
+    line = cartesian_line(kin, q0, T0, T1, dt, 0.25, 2.0, "line")
     smooth = solves
+    assert smooth == len(line.times) - 1  # one IK solve a sample: it was not retimed
     kinked = q0.copy()
     kinked[3] += 0.002
     solves = 0
-    with pytest.raises(LimitViolation):
+    with pytest.raises(LimitViolation, match="kink"):
         cartesian_line(kin, kinked, T0, T1, dt, 0.25, 2.0, "line")
     assert solves < 5 * smooth  # one retime (three, each slower and denser, before: 48 times)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+from cell.camera_view import arm_in_view
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
 from cell.executive.skills.plan import leave_view
@@ -65,11 +66,22 @@ class Retract(Skill):
 
 
 class ReturnToObserve(Skill):
-    """Joint move back toward observe, out of the camera's view. With concurrency on it ends, at
-    rest, where the arm first leaves the view where that move is clear of the cell (the next frame
-    is taken there and the next action starts from there, as after a push); else at observe."""
+    """Joint move back to the observe pose, out of the camera's view."""
 
     name = "return_to_observe"
+
+    async def run(self, ctx: SkillContext) -> Outcome:
+        await ctx.rig.move_to_observe()
+        return Outcome.RECOVERED
+
+
+class OutOfView(Skill):
+    """Out of the camera's view by the shortest way back: nothing if the arm is out of it
+    already; with concurrency on, toward observe, ending at rest where the arm first leaves the
+    view (where that move is clear of the cell), so the next frame is taken there and the next
+    action starts from there, as after a push; to observe otherwise."""
+
+    name = "out_of_view"
 
     async def run(self, ctx: SkillContext) -> Outcome:
         """Raises:
@@ -77,12 +89,14 @@ class ReturnToObserve(Skill):
         rig = ctx.rig
         if rig.params.concurrency and rig.calibration is not None:
             q = (await rig.arm.joint_state()).position
+            if not arm_in_view(rig.kin, q, rig.calibration.view, rig.params.arm_radius_m):
+                return Outcome.RECOVERED
             out = leave_view(rig, q, await rig.gripper.width())
             if out is not None:
                 step = Step(StepName.RETREAT, out)
                 run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
                 if run.outcome is not ExecutionOutcome.COMPLETED:
-                    raise DriverError(rig.arm.name, f"return toward observe ended {run.outcome.value}")
+                    raise DriverError(rig.arm.name, f"the move out of view ended {run.outcome.value}")
                 return Outcome.RECOVERED
         await rig.move_to_observe()
         return Outcome.RECOVERED

@@ -62,7 +62,7 @@ def test_three_consecutive_failures_end_the_scene_without_repeating_a_grasp(
     assert clear(cell) is Ending.GAVE_UP
     attempts = cell.records("attempt")
     assert failures(cell) == ["empty_grasp"] * 3
-    assert all(a["recovery"] == ["open_gripper", "retract", "return_to_observe"] for a in attempts)
+    assert all(a["recovery"] == ["open_gripper", "retract", "out_of_view"] for a in attempts)
     assert cell.states()[-1] == "failed"
     grasps = [(np.array(a["grasp"]["position_m"][:2]), a["grasp"]["yaw_rad"]) for a in attempts]
     for i, (pi, yi) in enumerate(grasps):
@@ -81,7 +81,7 @@ def test_a_slip_while_lifting_is_recovered_and_the_next_attempt_picks(tmp_path: 
     assert failures(cell)[:2] == ["slip", None]
     first = cell.records("attempt")[0]
     assert (first["failure"], first["detail"]) == ("slip", "lost the object while lifting")
-    assert first["recovery"] == ["open_gripper", "return_to_observe"]
+    assert first["recovery"] == ["open_gripper", "out_of_view"]
     assert "running_executing_transfer" not in cell.states()[: cell.states().index("running_recovering")]
     # The way back stopped, at rest, where the arm left the camera's view, short of observe.
     rig = cell.controller.rig
