@@ -28,8 +28,8 @@ RecoveryKey = FailureKind | Literal["ladder"]
 # remembered there (docs/controller.md, "Escalation"); the last rung repeats. ``[grasp]`` alone
 # is the thesis's grasp-only cell.
 DEFAULT_RECOVERY: dict[RecoveryKey, tuple[str, ...]] = {
-    FailureKind.EMPTY_GRASP: ("open_gripper", "retract", "out_of_view"),
-    FailureKind.SLIP: ("open_gripper", "out_of_view"),
+    FailureKind.EMPTY_GRASP: ("open_gripper", "retract", "return_to_observe"),
+    FailureKind.SLIP: ("open_gripper", "return_to_observe"),
     LADDER: ("grasp", "grasp_other", "push", "leave"),
 }
 

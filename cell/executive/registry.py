@@ -1,9 +1,8 @@
 """Skills by name, for the config's ``controller.recovery``.
 
-A name is a built-in skill (``open_gripper``, ``retract``, ``return_to_observe``,
-``out_of_view``; the ladder's rungs ``grasp``, ``grasp_other``, ``push``, ``leave``), a skill
-another package registers in the ``pickcell.skills`` entry-point group, or
-``package.module:Class`` for a skill class of your own.
+A name is a built-in skill (``open_gripper``, ``retract``, ``return_to_observe``; the ladder's
+rungs ``grasp``, ``grasp_other``, ``push``, ``leave``), a skill another package registers in the
+``pickcell.skills`` entry-point group, or ``package.module:Class`` for a skill class of your own.
 A skill class is built without arguments.
 """
 
@@ -16,11 +15,11 @@ from collections.abc import Mapping, Sequence
 from cell.controller_params import RecoveryKey
 from cell.executive.skill import Skill
 from cell.executive.skills.ladder import RUNGS, Rung
-from cell.executive.skills.recover import OpenGripper, OutOfView, Retract, ReturnToObserve
+from cell.executive.skills.recover import OpenGripper, Retract, ReturnToObserve
 from core import FailureKind
 
 ENTRY_POINT_GROUP = "pickcell.skills"
-BUILT_IN: dict[str, type[Skill]] = {s.name: s for s in (OpenGripper, Retract, ReturnToObserve, OutOfView)}
+BUILT_IN: dict[str, type[Skill]] = {s.name: s for s in (OpenGripper, Retract, ReturnToObserve)}
 BUILT_IN.update({r.name: r for r in RUNGS})
 
 

@@ -7,7 +7,7 @@ from cell.executive.skills.ladder import GraspOtherRung, GraspRung, LeaveRung, P
 from cell.executive.skills.perceive import Capture, Detect
 from cell.executive.skills.plan import PlanPick
 from cell.executive.skills.push import ExecutePush
-from cell.executive.skills.recover import OpenGripper, OutOfView, Recover, Retract, ReturnToObserve
+from cell.executive.skills.recover import OpenGripper, Recover, Retract, ReturnToObserve
 from cell.executive.skills.verify import Verify
 
 __all__ = [
@@ -21,7 +21,6 @@ __all__ = [
     "Hold",
     "LeaveRung",
     "OpenGripper",
-    "OutOfView",
     "PlanPick",
     "PushRung",
     "Recover",

@@ -11,14 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-from cell.camera_view import arm_in_view
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
-from cell.executive.skills.plan import leave_view
 from cell.executive.steps import come_to_rest, run_step
 from cell.executive.table import Outcome
-from core import DriverError, ExecutionOutcome, FailureKind, StepName
-from motion.plan import Step
+from core import FailureKind, StepName
 
 
 class Recover(Skill):
@@ -72,31 +69,4 @@ class ReturnToObserve(Skill):
 
     async def run(self, ctx: SkillContext) -> Outcome:
         await ctx.rig.move_to_observe()
-        return Outcome.RECOVERED
-
-
-class OutOfView(Skill):
-    """Out of the camera's view by the shortest way back: nothing if the arm is out of it
-    already; with concurrency on, toward observe, ending at rest where the arm first leaves the
-    view (where that move is clear of the cell), so the next frame is taken there and the next
-    action starts from there, as after a push; to observe otherwise."""
-
-    name = "out_of_view"
-
-    async def run(self, ctx: SkillContext) -> Outcome:
-        """Raises:
-        DriverError: The move did not complete."""
-        rig = ctx.rig
-        if rig.params.concurrency and rig.calibration is not None:
-            q = (await rig.arm.joint_state()).position
-            if not arm_in_view(rig.kin, q, rig.calibration.view, rig.params.arm_radius_m):
-                return Outcome.RECOVERED
-            out = leave_view(rig, q, await rig.gripper.width())
-            if out is not None:
-                step = Step(StepName.RETREAT, out)
-                run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
-                if run.outcome is not ExecutionOutcome.COMPLETED:
-                    raise DriverError(rig.arm.name, f"the move out of view ended {run.outcome.value}")
-                return Outcome.RECOVERED
-        await rig.move_to_observe()
         return Outcome.RECOVERED

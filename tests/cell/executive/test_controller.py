@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cell.camera_view import arm_in_view
-from cell.events import ArmMoving, AttemptEnded, Ending, StateChanged
+from cell.events import AttemptEnded, Ending, StateChanged
 from cell.executive.controller import CellFault
 from cell.metrics import compute_metrics
 from core import DriverError
@@ -62,7 +61,7 @@ def test_three_consecutive_failures_end_the_scene_without_repeating_a_grasp(
     assert clear(cell) is Ending.GAVE_UP
     attempts = cell.records("attempt")
     assert failures(cell) == ["empty_grasp"] * 3
-    assert all(a["recovery"] == ["open_gripper", "retract", "out_of_view"] for a in attempts)
+    assert all(a["recovery"] == ["open_gripper", "retract", "return_to_observe"] for a in attempts)
     assert cell.states()[-1] == "failed"
     grasps = [(np.array(a["grasp"]["position_m"][:2]), a["grasp"]["yaw_rad"]) for a in attempts]
     for i, (pi, yi) in enumerate(grasps):
@@ -75,22 +74,12 @@ def test_three_consecutive_failures_end_the_scene_without_repeating_a_grasp(
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_a_slip_while_lifting_is_recovered_and_the_next_attempt_picks(tmp_path: Path, robot: str) -> None:
     cell = make_cell(tmp_path, robot, grips=[Grip.SLIP_IN_LIFT])
-    moves: list[ArmMoving] = []
-    cell.controller.rig.events.subscribe(lambda e: moves.append(e) if isinstance(e, ArmMoving) else None)
     clear(cell)
     assert failures(cell)[:2] == ["slip", None]
     first = cell.records("attempt")[0]
     assert (first["failure"], first["detail"]) == ("slip", "lost the object while lifting")
-    assert first["recovery"] == ["open_gripper", "out_of_view"]
+    assert first["recovery"] == ["open_gripper", "return_to_observe"]
     assert "running_executing_transfer" not in cell.states()[: cell.states().index("running_recovering")]
-    # The way back stopped, at rest, where the arm left the camera's view, short of observe.
-    rig = cell.controller.rig
-    names = [m.name for m in moves]
-    back = moves[names.index("lift") + 1].trajectory  # the first move after the slip's lift
-    assert names[names.index("lift") + 1] == "retreat"
-    assert not arm_in_view(rig.kin, back.positions[-1], rig.calibrated.view, rig.params.arm_radius_m)
-    assert np.abs(back.positions[-1] - np.array(rig.kin.spec.observe)).max() > 1e-3
-    assert np.abs(back.velocities[-1]).max() < 1e-6  # at rest
 
 
 @pytest.mark.parametrize(

@@ -46,7 +46,7 @@ def test_a_recovery_skill_from_a_test_module_runs_after_an_empty_grasp_through_c
     assert (index, kind) == (1, "empty_grasp") and width == pytest.approx(opening, abs=1e-4)
     assert opening < cell.arm.spec.gripper.max_width_m - 1e-3  # not the full opening
     assert rest and all(a["recovery"] == [] for a in rest)  # only after the failure it is bound to
-    assert config.controller.recovery["slip"] == ("open_gripper", "out_of_view")  # defaults stay
+    assert config.controller.recovery["slip"] == ("open_gripper", "return_to_observe")  # defaults stay
 
 
 @pytest.mark.parametrize(
@@ -98,4 +98,4 @@ def test_the_ladder_is_config_and_its_rungs_are_skills(tmp_path: Path) -> None:
     assert all(isinstance(rung, Skill) for _, rung in ladder_rungs(default.ladder))
     thesis = load_config(config_with(tmp_path, "    ladder: [grasp]\n")).controller
     assert thesis.ladder == ("grasp",)
-    assert thesis.recovery["empty_grasp"] == ("open_gripper", "retract", "out_of_view")
+    assert thesis.recovery["empty_grasp"] == ("open_gripper", "retract", "return_to_observe")
