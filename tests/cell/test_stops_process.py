@@ -14,6 +14,7 @@ import random
 import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -82,8 +83,22 @@ def wait_for_bus(session: Any, cell: str, timeout_s: float = 60.0) -> None:
     raise AssertionError(f"the bus of {cell} never came up")
 
 
+_USED_PORTS: set[int] = set()
+_PORTS_LOCK = threading.Lock()
+
+
+def unused_port() -> int:
+    """A free port no earlier run of this module took: the OS may hand a port out again once its
+    probe closed, and two runs on one port would share a bus and a folder."""
+    with _PORTS_LOCK:
+        while (port := free_port()) in _USED_PORTS:
+            pass
+        _USED_PORTS.add(port)
+        return port
+
+
 def stop_one(tmp: Path, i: int, how: str, delay_s: float) -> Stopped:
-    port = free_port()
+    port = unused_port()
     proc = start(tmp, port)
     try:
         journal = wait_for_journal(tmp / f"p{port}")  # signals count from here: driver setup too
@@ -155,7 +170,7 @@ def test_every_stop_at_a_random_instant_is_honoured(tmp_path: Path, how: str, co
 
 
 def test_a_wildcard_query_runs_no_command(tmp_path: Path) -> None:
-    port = free_port()
+    port = unused_port()
     proc = start(tmp_path, port)
     try:
         journal = wait_for_journal(tmp_path / f"p{port}")
