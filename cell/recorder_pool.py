@@ -111,12 +111,10 @@ _spare: RecorderProcess | None = None
 def take() -> RecorderProcess:
     """The spare recorder's process if it can be reused, else a new one (marked used)."""
     global _spare
+    prewarm()
     with _lock:
         spare, _spare = _spare, None
-    if spare is None or not spare.reusable():
-        if spare is not None:
-            spare.end(EXIT_WAIT_S)
-        spare = RecorderProcess()
+    spare = spare or RecorderProcess()  # another thread took the spare meanwhile
     spare.used = True
     return spare
 

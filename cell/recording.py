@@ -18,6 +18,7 @@ import logging
 import pickle
 import queue
 import struct
+import subprocess
 import threading
 import time
 from dataclasses import dataclass
@@ -142,10 +143,13 @@ class SessionRecorder:
         self.dropped_frames = 0
         self._feeder_cpu_s = 0.0
         self._recorder = recorder_pool.take()
-        self._process = self._recorder.popen
-        self._pipe = self._recorder.pipe
         self._thread = threading.Thread(target=self._feed, args=(spec,), name="recorder-feeder", daemon=True)
         self._thread.start()
+
+    @property
+    def _process(self) -> subprocess.Popen[bytes]:
+        """The recorder's process."""
+        return self._recorder.popen
 
     def on_event(self, event: CellEvent) -> None:
         """Queue ``event`` for the writer; a frame is dropped (and counted) while the writer is
@@ -200,11 +204,11 @@ class SessionRecorder:
         # converted the events itself: 19 % overhead at nice 10 against 1 % at 0).
         start, ended = time.thread_time(), False
         try:
-            write_message(self._pipe, spec)
+            write_message(self._recorder.pipe, spec)
             while (event := self._queue.get()) is not None:
-                write_message(self._pipe, event)
+                write_message(self._recorder.pipe, event)
             ended = True  # the session's end came: nothing more will be queued
-            write_message(self._pipe, EndOfRecording())
+            write_message(self._recorder.pipe, EndOfRecording())
         except OSError:  # the process ended: it says why at its end (or close() killed it)
             if not self._failed:
                 self._failed = True
@@ -214,13 +218,15 @@ class SessionRecorder:
                 why = error or f"it exited with status {self._process.returncode}"
                 log.error("recording to %s failed; the session goes on unrecorded:\n%s", self.path, why)
         except Exception:
-            if not self._pipe.closed:  # an event that would not pickle: a bug, but the session goes on
+            if (
+                not self._recorder.pipe.closed
+            ):  # an event that would not pickle: a bug, but the session goes on
                 self._failed = True
                 log.exception("recording to %s failed; the session goes on unrecorded", self.path)
                 # Its pipe ends mid-recording: the process flushes what it wrote (the recording
                 # stays readable up to here), says so and exits.
                 with contextlib.suppress(OSError):
-                    self._pipe.close()
+                    self._recorder.pipe.close()
             # else close() killed the process (and closed its pipe) while this wrote: it told why
         finally:
             self._feeder_cpu_s = time.thread_time() - start

@@ -397,13 +397,8 @@ def plan_pick(
         above_place[2] = carry.release_z(float(place_position[2]), params)
     q_place = release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
-    start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
-    # The fingers move to the grasp's opening during the pre-grasp move where they get there
-    # before it ends (else the approach would wait for them, its hand-over lost) and that move is
-    # clear with them anywhere on the way.
-    overlap = gripper_move_s(spec.gripper, start_width, width) <= pregrasp.duration
     steps = [
-        Step(StepName.OPEN, gripper="open", width_m=width, overlap=overlap),
+        Step(StepName.OPEN, gripper="open", width_m=width),
         Step(StepName.PREGRASP, pregrasp),
         Step(StepName.APPROACH, approach),
         Step(StepName.CLOSE, gripper="close"),
@@ -412,8 +407,9 @@ def plan_pick(
         Step(StepName.RELEASE, gripper="open", width_m=release_width),
         Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
     ]
+    # The fingers move to the grasp's opening during the pre-grasp move where they can.
+    swept = fingers_beside_first_move(collision, steps, spec.gripper, width_now_m, width, params)
     if collision is not None:
-        swept = fingers_beside_first_move(collision, steps, start_width, width, params)
         check_plan(
             collision, steps, width, release_width, params, skip=(StepName.LIFT, StepName.TRANSFER, *swept)
         )
@@ -421,29 +417,36 @@ def plan_pick(
 
 
 def fingers_beside_first_move(
-    collision: CellCollisionModel, steps: list[Step], from_m: float, to_m: float, params: PlanParams
+    collision: CellCollisionModel | None,
+    steps: list[Step],
+    gripper: GripperSpec,
+    width_now_m: float | None,
+    to_m: float,
+    params: PlanParams,
 ) -> tuple[StepName, ...]:
-    """Check the sweep of a gripper step planned beside the next motion (``steps[0]`` with
-    ``overlap``, ``steps[1]`` the motion) while the fingers go from ``from_m`` to ``to_m`` [m]:
-    the whole motion at openings from one to the other, no further apart than a finger is thick
-    (so the finger boxes cover all they sweep); where that is not clear, the fingers move first
-    (``steps[0]`` without ``overlap``).
+    """Run the gripper step ``steps[0]`` (the fingers from ``width_now_m``, None: fully open, to
+    ``to_m`` [m]) beside the motion ``steps[1]`` (``overlap``) where the fingers get there before
+    that motion ends (else the step after it would wait for them, its hand-over lost) and, with
+    ``collision``, the whole motion is clear at openings from one to the other, no further apart
+    than a finger is thick (so the finger boxes cover all they sweep); else they move first.
 
     Returns:
         The motion's name if it was checked here (its end opening included), else ()."""
-    if not steps[0].overlap:
+    motion = steps[1].trajectory
+    from_m = gripper.max_width_m if width_now_m is None else gripper.clamp_width(width_now_m)
+    if motion is None or gripper_move_s(gripper, from_m, to_m) > motion.duration:
         return ()
-    finger_m = collision.hand.spec.finger_size_m[0]
-    travel = abs(to_m - from_m) / 2.0  # each finger's [m]
-    openings = np.linspace(from_m, to_m, max(2, int(np.ceil(travel / finger_m)) + 1))
-    try:
-        for width in sorted(openings, reverse=True):  # the widest first: where a collision is likeliest
-            collision.set_opening(float(width))
-            check_collisions(collision, steps[1], params.collision_step_s)
-    except PlanCollision:
-        steps[0] = replace(steps[0], overlap=False)
-        return ()
-    return (StepName(steps[1].name),)
+    if collision is not None:
+        travel = abs(to_m - from_m) / 2.0  # each finger's [m]
+        openings = np.linspace(from_m, to_m, max(2, int(np.ceil(travel / gripper.finger_size_m[0])) + 1))
+        try:
+            for width in sorted(openings, reverse=True):  # the widest first: a collision likeliest
+                collision.set_opening(float(width))
+                check_collisions(collision, steps[1], params.collision_step_s)
+        except PlanCollision:
+            return ()
+    steps[0] = replace(steps[0], overlap=True)
+    return () if collision is None else (StepName(steps[1].name),)
 
 
 def check_plan(

@@ -20,7 +20,6 @@ from motion.plan import (
     check_plan,
     fingers_beside_first_move,
     from_start_or_home,
-    gripper_move_s,
 )
 from motion.trajectory import cartesian_line, joint_move
 
@@ -86,13 +85,10 @@ def _push_from(
     push = cartesian_line(kin, down.positions[-1], T_down, T_end, dt, 0.5 * speed, stroke_accel, "push")
     rise = cartesian_line(kin, push.positions[-1], T_end, T_rise, dt, speed, accel, "lift")
     closed = spec.gripper.closed_width_m
-    start_width = spec.gripper.max_width_m if width_now_m is None else spec.gripper.clamp_width(width_now_m)
-    pregrasp = joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")
-    overlap = gripper_move_s(spec.gripper, start_width, closed) <= pregrasp.duration
     plan = PickPlan(
         steps=[
-            Step(StepName.CLOSE, gripper="close", overlap=overlap),
-            Step(StepName.PREGRASP, pregrasp),
+            Step(StepName.CLOSE, gripper="close"),
+            Step(StepName.PREGRASP, joint_move(q_start, q_above, kin.limits, joints, dt, scale, "pregrasp")),
             Step(StepName.APPROACH, down),
             Step(StepName.PUSH, push),
             Step(StepName.LIFT, rise),
@@ -104,7 +100,6 @@ def _push_from(
         grasp_yaw=float(np.arctan2(T_down[1, 0], T_down[0, 0])),
         T_grasp=T_down,
     )
-    if collision is not None:
-        swept = fingers_beside_first_move(collision, plan.steps, start_width, closed, params)
-        check_plan(collision, plan.steps, closed, closed, params, skip=swept)
+    swept = fingers_beside_first_move(collision, plan.steps, spec.gripper, width_now_m, closed, params)
+    check_plan(collision, plan.steps, closed, closed, params, skip=swept)
     return plan

@@ -43,8 +43,9 @@ class OpenGripper(Skill):
 
     async def run(self, ctx: SkillContext) -> Outcome:
         rig, plan = ctx.rig, ctx.scene.current_attempt().plan
-        opens = [s.width_m for s in plan.steps if s.name == StepName.OPEN] if plan is not None else []
-        await rig.gripper.open(opens[0] if opens else rig.kin.spec.gripper.max_width_m)
+        steps = plan.steps if plan is not None else []
+        fully = rig.kin.spec.gripper.max_width_m
+        await rig.gripper.open(next((s.width_m for s in steps if s.name == StepName.OPEN), fully))
         return Outcome.RECOVERED
 
 
