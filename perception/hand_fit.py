@@ -44,6 +44,7 @@ FINGER_FACE = np.tile(np.repeat([0.0, 1.0], 2), 2)
 FINGER_ACROSS = np.tile([-1.0, 1.0], 4)
 SWEEP_FRACTIONS = (0.0, 0.5, 1.0)  # palm samples along the approach: at the grasp, halfway, its start
 FINGER_LEVELS = (0.0, 0.5)  # finger samples: at their upper ends and halfway down to the tips
+DENSE_PALM_SPACING_M = 0.01  # a dense palm sample's spacing across the palm, at most [m]
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,18 @@ class HandFit:
         self._halves = np.stack([b.half for b in swept])  # (3, 3): palm, left, right
         self._palm_centre = swept[0].centre
         self._finger_z = swept[1].centre[2]
-        px, py, _ = g.palm_size_m
-        grid = [(x * px / 2, y * py / 2) for x in (-1, 0, 1) for y in (-1, 0, 1)]
-        self._palm_points = np.array(
-            [(x, y, self._finger_top - f * hand.approach_m) for f in SWEEP_FRACTIONS for x, y in grid]
-        )  # (27, 3) TCP frame
+        self._palm_points = self._palm_grid(3, 3)  # (27, 3) TCP frame
+        # Pushes (a few poses each) sample the palm every DENSE_PALM_SPACING_M or closer.
+        cells = np.ceil(np.array(g.palm_size_m[:2]) / DENSE_PALM_SPACING_M).astype(int) + 1
+        self._dense_palm_points = self._palm_grid(int(cells[0]), int(cells[1]))
+
+    def _palm_grid(self, nx: int, ny: int) -> FloatArray:
+        """(3 nx ny, 3) TCP-frame points on the palm's underside, ``nx`` x ``ny`` across it
+        (corners included), at each of the sweep's fractions along the approach."""
+        px, py, _ = self.hand.spec.palm_size_m
+        grid = [(x * px / 2, y * py / 2) for x in np.linspace(-1, 1, nx) for y in np.linspace(-1, 1, ny)]
+        top, approach = self._finger_top, self.hand.approach_m
+        return np.array([(x, y, top - f * approach) for f in SWEEP_FRACTIONS for x, y in grid])
 
     def _half_open(self, opening: FloatArray) -> FloatArray:
         return 0.5 * self.hand.modelled_width(opening)
@@ -183,12 +191,13 @@ class HandFit:
             out[:, i * k : (i + 1) * k, 2] = z
         return out
 
-    def _depth_points(self, opening: FloatArray) -> FloatArray:
-        """(N, 43, 3) TCP-frame samples: the palm's underside along the sweep (27), the fingers'
-        corners at their upper ends and halfway down (16; a tilted finger leans over what the
-        fingertips' footprint does not cover)."""
+    def _depth_points(self, opening: FloatArray, dense: bool = False) -> FloatArray:
+        """(N, 43, 3) TCP-frame samples: the palm's underside along the sweep (27; ``dense``: every
+        ``DENSE_PALM_SPACING_M`` or closer), the fingers' corners at their upper ends and halfway
+        down (16; a tilted finger leans over what the fingertips' footprint does not cover)."""
         heights = tuple(self._finger_top + f * (TIP_BELOW_TCP_M - self._finger_top) for f in FINGER_LEVELS)
-        palm = np.broadcast_to(self._palm_points, (len(opening), *self._palm_points.shape))
+        points = self._dense_palm_points if dense else self._palm_points
+        palm = np.broadcast_to(points, (len(opening), *points.shape))
         return np.concatenate([palm, self._finger_corners(opening, heights)], axis=1)
 
     def surface_gap(
@@ -199,16 +208,18 @@ class HandFit:
         T_camera_world: FloatArray,
         K: CameraIntrinsics,
         static: npt.NDArray[np.float32] | None = None,
+        dense: bool = False,
     ) -> FloatArray:
         """(N,) how far [m] the hand's lowest-lying sample dips into the margin above the surface
         seen along its ray (camera depth); 0 or less where every sample is clear. With
-        ``static`` (the empty bin's depth) the bin itself is left to :meth:`outside_bin`."""
+        ``static`` (the empty bin's depth) the bin itself is left to :meth:`outside_bin`;
+        ``dense`` samples the palm finely (for a few poses: a push's)."""
         if not len(T):
             return np.zeros(0)
         # Camera-frame points straight from the TCP frame: (R_cw R) p + (R_cw t + t_cw).
         R = np.matmul(T_camera_world[:3, :3], T[:, :3, :3])
         t = T[:, :3, 3] @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
-        cam = np.matmul(self._depth_points(opening), R.transpose(0, 2, 1)) + t[:, None, :]
+        cam = np.matmul(self._depth_points(opening, dense), R.transpose(0, 2, 1)) + t[:, None, :]
         uv = project(cam, K)
         index, inside = pixel_indices(depth.shape, uv[..., 0], uv[..., 1])
         surface = read_pixels(depth, index, inside, np.nan)

@@ -43,11 +43,11 @@ from core.transforms import transform_points
 from perception.change import CHANGED_SHARE, changed_mask
 from perception.geometry import deproject
 from perception.hand_fit import HandFit
+from perception.room import finger_room_slides, room_ahead, thin_points
 from perception.types import Region
 
 FloatArray = npt.NDArray[np.float64]
 POINT_STRIDE_PX = 2  # region pixels are sampled every this many pixels for the point sets
-MAX_POINTS = 256  # point sets are thinned to this many for the clearance's pairwise distances
 PATH_SAMPLES = 6  # poses checked along a push, start and end included
 SHEAR_BITE_M = 0.012  # boundary shear: the pusher overlaps the object's far corner this much [m]
 DRAG_INSET_M = 0.004  # wall drag: the first fingertip contact this far in from the top's wall-side edge [m]
@@ -55,6 +55,7 @@ DRAG_ZONE_M = 0.001  # wall drag: the top the fingertips press on, within the pr
 DRAG_STEP_M = 0.005  # wall drag: the hand moves in from the wall by this much until it fits [m]
 DRAG_SHIFTS = 5  # ... this many times at most
 DRAG_TOP_PERCENTILE = 95.0  # wall drag: the object's top, as the fingertips meet it
+GAP_DRAG_FLAT_SHARE = 0.7  # gap drag: at least this share of the object's points lies on its top
 SHEAR_END_M = 0.01  # the object's trailing end: its points this close to the rearmost along the push [m]
 SHEAR_ANGLES_DEG = (0.0, 20.0, 35.0)  # boundary shear: headings this far off the boundary, away from it
 SWATH_MARGIN_M = 0.003  # the fingers' footprint is checked this much larger each side [m]
@@ -98,7 +99,7 @@ class Push:
         yaw: Closing axis of the closed hand about world z [rad] (across the push; along it
             for a drag).
         tilt: The hand's tilt about its closing axis [rad] (:func:`core.gripper.grasp_frame`).
-        policy: ``free_space``, ``boundary_shear``, ``wall_drag`` or ``nudge``.
+        policy: ``free_space``, ``boundary_shear``, ``wall_drag``, ``gap_drag`` or ``nudge``.
         gain_m: Predicted clearance gained by the target (0 for a shear) [m].
         score: What pushes are ranked by (higher first).
     """
@@ -142,38 +143,6 @@ def region_points(region: Region, frame: RGBDFrame) -> FloatArray:
         return np.zeros((0, 3))
     uv = np.column_stack([us[ok], vs[ok]]).astype(float)
     return transform_points(frame.T_world_camera, deproject(uv, d[ok], frame.intrinsics))
-
-
-def _thin(points: FloatArray) -> FloatArray:
-    """At most ``MAX_POINTS`` of ``points``, evenly through the array (deterministic)."""
-    if len(points) <= MAX_POINTS:
-        return points
-    return points[np.linspace(0, len(points) - 1, MAX_POINTS).astype(int)]
-
-
-def room_ahead(
-    xy: FloatArray, d: FloatArray, obstacles_xy: FloatArray, lo: FloatArray, hi: FloatArray
-) -> float:
-    """How far [m] the object of points ``xy`` (N, 2) can slide along the unit heading ``d``
-    before it meets a wall it moves towards or a neighbour's point in its swath."""
-    room = np.inf
-    for axis in (0, 1):
-        if abs(d[axis]) < 1e-6:
-            continue  # sliding along these walls
-        if d[axis] > 0:
-            room = min(room, (hi[axis] - float(xy[:, axis].max())) / d[axis])
-        else:
-            room = min(room, (lo[axis] - float(xy[:, axis].min())) / d[axis])
-    if len(obstacles_xy):
-        across = np.array([-d[1], d[0]])
-        lateral, side = xy @ across, obstacles_xy @ across
-        lead = float((xy @ d).max())
-        ahead = obstacles_xy[
-            (side >= lateral.min()) & (side <= lateral.max()) & (obstacles_xy @ d > lead - 1e-3)
-        ]
-        if len(ahead):
-            room = min(room, float((ahead @ d).min()) - lead)
-    return max(float(room), 0.0)
 
 
 def _in_swath(
@@ -262,7 +231,7 @@ class PushPlanner:
             return []
         others = [region_points(r, frame) for r in regions if r.label != target.label]
         obstacles = np.concatenate(others) if others else np.zeros((0, 3))
-        xy, obstacles_xy = _thin(high[:, :2]), _thin(obstacles[:, :2])
+        xy, obstacles_xy = thin_points(high[:, :2]), thin_points(obstacles[:, :2])
         candidates = self._free_space(xy, obstacles_xy)
         normal = self._neighbour_normal(xy, obstacles_xy)
         if normal is not None:
@@ -277,7 +246,7 @@ class PushPlanner:
             end = start + np.array([*(c.travel * c.d), 0.0])
             floor = c.tcp_z - TIP_BELOW_TCP_M
             in_way = obstacles[obstacles[:, 2] > floor, :2]  # what the fingers would meet
-            if c.policy == "wall_drag":
+            if c.contact is not None:  # a drag
                 # The fingers' footprint along and across the motion: closing along it, or across.
                 turned = c.turn == 0.0
                 half_along = self.half_across if turned else self.half_along
@@ -293,7 +262,7 @@ class PushPlanner:
             if c.contact is not None and not self._on(c.contact, start, yaw):
                 continue  # the fingertips would press on nothing
             # A drag's fingertips land on the target's top: only the rest of the scene must be free there.
-            landing_depth = depth_without_target if c.policy == "wall_drag" else frame.depth
+            landing_depth = depth_without_target if c.contact is not None else frame.depth
             if clear and self._fits(landing_depth, depth_without_target, frame, start, end, yaw, c.tilt):
                 out.append(Push(target.label, start, end, yaw, c.policy, c.gain, c.score, c.tilt))
         return out
@@ -365,8 +334,9 @@ class PushPlanner:
         return out
 
     def _drags(self, high: FloatArray, obstacles_xy: FloatArray) -> list[_Candidate]:
-        """A wall drag for an object within ``touching_m`` of one wall or two (a corner): away
-        from them, the fingertips on its top by the wall."""
+        """Drags of the object: off the wall(s) it is pressed against (within ``touching_m`` of
+        one wall or two, a corner), and along an axis on which a neighbour or a wall leaves too
+        little room for a finger (a gap drag, :func:`perception.room.finger_room_slides`)."""
         p, lo, hi = self.params, self.bin.lo, self.bin.hi
         xy = high[:, :2]
         gaps = {
@@ -375,34 +345,65 @@ class PushPlanner:
             (0.0, 1.0): float(xy[:, 1].min() - lo[1]),
             (0.0, -1.0): float(hi[1] - xy[:, 1].max()),
         }
+        out: list[_Candidate] = []
         inward = [np.array(n) for n, gap in gaps.items() if gap < p.touching_m]
-        if not inward:
-            return []
-        d = np.sum(inward, axis=0)
-        d = d / float(np.linalg.norm(d))
+        if inward:
+            d = np.sum(inward, axis=0)
+            d = d / float(np.linalg.norm(d))
+            slide = min(
+                p.drag_distance_m, room_ahead(thin_points(xy), d, obstacles_xy, lo, hi) - ROOM_MARGIN_M
+            )
+            if slide >= MIN_PUSH_M / 2:
+                out += self._drag_at(high, d, slide, "wall_drag", -2.0 + slide)
+        if self._flat_share(high) < GAP_DRAG_FLAT_SHARE:
+            return out  # pressed on part of it (one box of a stack, a ridge), it would turn or topple
+        g = self.fit.params
+        spec = self.fit.hand.spec
+        for s in finger_room_slides(
+            thin_points(xy),
+            obstacles_xy,
+            lo,
+            hi,
+            finger_room_m=spec.finger_size_m[0] + g.contact_margin_m + SWATH_MARGIN_M,
+            max_span_m=spec.max_width_m - 2 * g.contact_margin_m,
+            min_slide_m=MIN_PUSH_M / 2,
+            max_slide_m=p.drag_distance_m,
+        ):
+            out += self._drag_at(high, s.d, s.distance, "gap_drag", -2.5 + s.room_after)
+        return out
+
+    def _flat_share(self, high: FloatArray) -> float:
+        """The share of the object's points ``high`` (N, 3) on its top, within the press of it."""
         top = float(np.percentile(high[:, 2], DRAG_TOP_PERCENTILE))
-        # What the fingertips press on: the object's top within the press (a box's whole top, a
-        # lying cylinder's ridge). The first contact is that zone's point nearest the wall(s),
-        # DRAG_INSET_M in; the hand closing along the drag (rear finger there) or across it
-        # (fingers there, the palm leaning away from the wall(s) by the largest tilt: in a corner
-        # the palm's length would meet the other wall), moved in by DRAG_STEP_M at a time until
-        # it fits (pushes() checks the fingertips still land on the zone).
+        return float(np.mean(high[:, 2] >= top - self.params.drag_press_m - DRAG_ZONE_M))
+
+    def _drag_at(
+        self, high: FloatArray, d: FloatArray, slide: float, policy: str, score: float
+    ) -> list[_Candidate]:
+        """The hand poses of one drag of the object ``high`` (N, 3) by ``slide`` [m] along ``d``.
+
+        What the fingertips press on: the object's top within the press (a box's whole top, a
+        lying cylinder's ridge). The first contact is that zone's trailing point (nearest the
+        wall(s) of a wall drag), ``DRAG_INSET_M`` in; the hand closing along the drag (rear
+        finger there) or across it (fingers there, the palm leaning by the largest tilt: in a
+        corner the palm's length would meet the other wall), moved along by ``DRAG_STEP_M`` at a
+        time until it fits (:meth:`pushes` checks the fingertips still land on the zone).
+        """
+        p = self.params
+        top = float(np.percentile(high[:, 2], DRAG_TOP_PERCENTILE))
         zone = high[high[:, 2] >= top - p.drag_press_m - DRAG_ZONE_M, :2]
         across = np.array([-d[1], d[0]])
         contact = (float((zone @ d).min()) + DRAG_INSET_M) * d + float(np.median(zone @ across)) * across
-        slide = min(p.drag_distance_m, room_ahead(_thin(xy), d, obstacles_xy, lo, hi) - ROOM_MARGIN_M)
-        if slide < MIN_PUSH_M / 2:
-            return []
         tcp_z = top - p.drag_press_m + TIP_BELOW_TCP_M
         heading = float(np.arctan2(d[1], d[0]))
         lean = np.deg2rad(self.fit.params.max_tilt_deg)
         rear_finger = self.half_open + 0.5 * self.fit.hand.spec.finger_size_m[0]  # TCP to its centre [m]
         return [
             _Candidate(
-                -2.0 + slide - 1e-3 * k,
+                score - 1e-3 * k,
                 contact + (offset + k * DRAG_STEP_M) * d,
                 heading,
-                "wall_drag",
+                policy,
                 0.0,
                 slide,
                 tcp_z,
@@ -469,11 +470,13 @@ class PushPlanner:
             return False
         T_camera_world = np.asarray(np.linalg.inv(frame.T_world_camera), dtype=np.float64)
         static = self.static
-        landing = fit.surface_gap(T[:1], closed[:1], landing_depth, T_camera_world, frame.intrinsics, static)
+        K = frame.intrinsics
+        # The palm sampled finely: one pose's samples must not step over an object beside the path.
+        landing = fit.surface_gap(T[:1], closed[:1], landing_depth, T_camera_world, K, static, dense=True)
         if landing[0] > 0.0:
             return False
         along = fit.surface_gap(
-            T[1:], closed[1:], depth_without_target, T_camera_world, frame.intrinsics, static
+            T[1:], closed[1:], depth_without_target, T_camera_world, K, static, dense=True
         )
         return bool((along <= 0.0).all())
 

@@ -57,9 +57,12 @@ def test_two_touching_boxes_are_sheared_apart_along_their_boundary() -> None:
         assert d[0] <= 0.01  # never into the neighbour (at +x)
         if push.policy == "boundary_shear":  # along the boundary, at most 35 degrees off it (+ the estimate)
             assert abs(d[1]) >= np.cos(np.deg2rad(40.0))
-        assert abs(push.start[1] - CY) > 0.045  # starts beyond the box's end, not between the boxes
-        T = grasp_frame(push.start, push.yaw)[None]
+        T = grasp_frame(push.start, push.yaw, push.tilt)[None]
         assert not FIT.outside_bin(T, np.array([HAND.spec.closed_width_m]))[0]
+        if push.policy == "gap_drag":  # the fingertips on its top, drawn straight off the neighbour
+            assert d[0] < -0.99 and push.start[2] > BOUNDS.floor_z + 0.04
+            continue
+        assert abs(push.start[1] - CY) > 0.045  # starts beyond the box's end, not between the boxes
         assert push.start[2] < BOUNDS.floor_z + 0.03  # a few millimetres above the floor (TCP 10 mm up)
 
 

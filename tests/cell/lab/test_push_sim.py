@@ -184,3 +184,28 @@ def test_a_sphere_in_a_corner_is_dragged_out_of_it_diagonally(cell: Cell) -> Non
     dx, dy, _ = result["moved"]["ball"]
     assert dx > 0.01 and dy > 0.01
     assert result["seen_moving"] and result["grasps_after"] > 0
+
+
+def test_a_box_of_a_packed_block_is_dragged_until_a_finger_fits_beside_it(cell: Cell) -> None:
+    """Four 55 x 40 x 30 mm boxes in a 2 x 2 block, 12 mm apart (boxes40's gaps): too tight for
+    a 12 mm finger beside any of them, too far apart to shear, no room for a floor-level pusher
+    between them. The gap drag draws one off its neighbours along an axis until a finger fits on
+    both sides; then it is grasped."""
+    b = cell.config.layout.pick_bin
+    cx, cy, floor = b.center[0], b.center[1], b.floor_thickness
+    size, gap = (0.055, 0.04, 0.03), 0.012
+    block = [
+        (
+            ObjectSpec(f"box_{i}", "box", "box", size, "", RED),
+            (cx + sx * (size[0] + gap) / 2, cy + sy * (size[1] + gap) / 2, floor + size[2] / 2 + 0.001),
+            (0.0, 0.0, 0.0, 1.0),
+        )
+        for i, (sx, sy) in enumerate(((-1, -1), (-1, 1), (1, -1), (1, 1)))
+    ]
+    result = push_once(cell, block)
+    assert result["grasps_before"] == 0
+    push = result["push"]
+    assert push is not None and push.policy == "gap_drag"
+    moved = sorted(float(np.linalg.norm(v[:2])) for v in result["moved"].values())
+    assert moved[-1] > 0.015 and moved[-2] < 0.005  # one box drawn off the block, the rest stay
+    assert result["seen_moving"] and result["grasps_after"] > 0
