@@ -1,8 +1,9 @@
 """Pushes planned from the depth image: move an object off a wall or out of a squeeze.
 
 A push is the closed hand moved in a straight line (linear push policies, Danielczuk et al.
-2018; VPG pushes 10 cm). For a target region it is chosen from four policies, all checked with
-the one gripper model (:class:`HandFit`) against the layout's walls and what depth sees:
+2018; VPG pushes 10 cm). For a target region it is chosen from five policies, all checked with
+the one gripper model (:class:`HandFit`, its palm sampled densely) against the layout's walls and
+what depth sees:
 
 - **free space** — fingertips a few millimetres above the floor, the pusher starts behind the
   object and pushes it through its centre along one of ``directions`` headings; the object is
@@ -20,7 +21,13 @@ the one gripper model (:class:`HandFit`) against the layout's walls and what dep
   ``drag_press_m`` below the top depth sees, and drawn away from the wall(s) (friction on the
   object's top moves it; a round object rolls). It is the last resort, and it needs a gripper
   whose pads give a little: ``drag_press_m: 0`` turns it off (the real configs do; see
-  docs/controller.md).
+  docs/controller.md);
+- **gap drag** — the same press and draw for an object hemmed in along one of its axes: a gap
+  to a neighbour or a wall too narrow for a finger on one side, room for both fingers along the
+  axis in all (packed boxes, 8-16 mm apart, beside a hole). It is drawn along that axis until a
+  finger fits on each side (:func:`perception.room.finger_room_slides`), only when its visible
+  top is one flat face (``GAP_DRAG_FLAT_SHARE`` of its points): pressed on part of it (the upper
+  box of a stack, a ridge) it would turn or topple. Ranked after the wall drag.
 
 Where a push may go: the hand lowered at its start must fit the bin and land on nothing but, for
 a drag, the target's own top; along the path every pose must stay inside the walls and the
