@@ -12,9 +12,10 @@ ROOM = 0.021  # a 12 mm finger, 6 mm off the object, 3 mm to spare [m]
 
 
 def box_points(cx: float, cy: float, sx: float, sy: float) -> np.ndarray:
-    """(N, 2) points about every 2 mm, edges included, over a box's footprint centred at (cx, cy), sizes sx x sy [m]."""
-    along_x = np.linspace(-sx / 2, sx / 2, int(round(sx / 0.002)) + 1)
-    along_y = np.linspace(-sy / 2, sy / 2, int(round(sy / 0.002)) + 1)
+    """(N, 2) points about every 2 mm, edges included, over a box's footprint centred at (cx, cy),
+    sizes sx x sy [m]."""
+    along_x = np.linspace(-sx / 2, sx / 2, round(sx / 0.002) + 1)
+    along_y = np.linspace(-sy / 2, sy / 2, round(sy / 0.002) + 1)
     xs, ys = np.meshgrid(along_x, along_y)
     return np.column_stack([xs.ravel() + cx, ys.ravel() + cy])
 
