@@ -18,7 +18,6 @@ import numpy.typing as npt
 
 from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
-from cell.executive.hold_watch import Loss
 from cell.executive.memory import Failure, FailureMemory, source_of
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
@@ -89,8 +88,6 @@ class Attempt:
         capture_at: The step before which the next frame is captured during the motion (None:
             capture with the arm back at observe).
         held_before_release: The gripper still held something when the arm reached the place bin.
-        let_go: Where the fingers were first found closed on nothing while carrying (None: they
-            held, or the transfer had not begun).
         target: The object the attempt acts on (None until the ladder chose one).
         push: The push, for a push action.
         refusals: The planner's refusals of this attempt (failure kind, reason), in order.
@@ -108,7 +105,6 @@ class Attempt:
     steps: list[Step] = field(default_factory=list)
     capture_at: StepName | None = None
     held_before_release: bool = False
-    let_go: Loss | None = None
 
     @property
     def judged(self) -> bool:

@@ -159,14 +159,10 @@ class Rig:
         """Where the TCP releases an object, before the plan's place height [m], world."""
         return place_position(self.layout)
 
-    @property
-    def hold_width_m(self) -> float:
-        """Fingers wider apart than this [m] stand on something; at it or closer, on nothing."""
-        return self.kin.spec.gripper.closed_width_m + HOLD_MARGIN_M
-
     async def holding(self) -> bool:
         """Do the fingers stand open on something (from the gripper's width alone)?"""
-        return bool(await self.gripper.width() > self.hold_width_m)
+        width = await self.gripper.width()
+        return bool(width > self.kin.spec.gripper.closed_width_m + HOLD_MARGIN_M)
 
     async def stop_arm(self, timeout_s: float) -> Exception | None:
         """Command the arm's stop; the error if the arm could not be told, or did not confirm

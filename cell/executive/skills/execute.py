@@ -12,7 +12,6 @@ import time
 
 from cell.camera_view import arm_in_view
 from cell.executive.context import PerceptionJob, SkillContext
-from cell.executive.hold_watch import Loss, watch_grip
 from cell.executive.lookahead import Lookahead
 from cell.executive.skill import Skill
 from cell.executive.skills.perceive import start_job
@@ -90,17 +89,9 @@ class ExecutePhase(Skill):
                     scene.lookahead = plan_ahead(ctx, scene.job)
                 else:  # nothing to perceive: detecting will say so
                     scene.frame, scene.frame_problem = frame, problem
-            watch: asyncio.Task[Loss] | None = None
             if name in TRANSFER_STEPS:
                 record.windows.setdefault("transfer_wall", [time.time(), 0.0])
-                if attempt.let_go is None:
-                    watch = asyncio.ensure_future(
-                        watch_grip(rig.arm, rig.gripper, rig.kin, rig.hold_width_m, rig.world is not None)
-                    )
-            try:
-                run = await run_recorded(ctx, step)
-            finally:
-                attempt.let_go = attempt.let_go or await watched(watch)
+            run = await run_recorded(ctx, step)
             await beside.join()
             if name in TRANSFER_STEPS:
                 record.windows["transfer_wall"][1] = time.time()
@@ -119,17 +110,6 @@ class ExecutePhase(Skill):
         attempt.record.failure, attempt.record.detail = kind, detail
         ctx.scene.remember_failure(attempt)
         return Outcome.FAILED
-
-
-async def watched(watch: asyncio.Task[Loss] | None) -> Loss | None:
-    """The grip watch's finding once its motion has ended (None: the fingers held), the watch
-    cancelled if it still runs."""
-    if watch is None:
-        return None
-    if not watch.done():
-        watch.cancel()
-    await asyncio.wait({watch})
-    return None if watch.cancelled() or watch.exception() is not None else watch.result()
 
 
 def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:

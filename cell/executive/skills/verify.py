@@ -78,7 +78,7 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
         raise CellError(f"attempt {record.index}: nothing was executed to verify (a table error)")
     background = rig.calibrated.background
     removed = region_gone(grasp, background.depth, following.frame.depth, rig.params.removal_margin_m)
-    gone = objects_gone(
+    lost = objects_gone(
         attempt.perceived.detection,
         following.detection,
         grasp.rect.region,
@@ -87,18 +87,12 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
         background.depth - following.frame.depth,
         attempt.perceived.frame.intrinsics.fx,
     )
-    let_go = attempt.let_go
-    early = let_go is not None and let_go.falls_into(rig.layout.place_bin)
-    if not attempt.held_before_release and not early:
+    if not attempt.held_before_release:
         record.failure, record.detail = FailureKind.SLIP, "dropped during transfer"
-        if let_go is not None:
-            record.detail += f": {let_go.as_text()}"
     elif not removed:
         record.failure, record.detail = FailureKind.NOT_REMOVED, "the grasped region is still in the bin"
-    elif gone >= 2:
+    elif lost >= 2:
         record.failure = FailureKind.MULTIPLE_OBJECTS
-        record.detail = f"{gone} objects left the bin at once"
+        record.detail = f"{lost} objects left the bin at once"
     else:
         record.success = True
-        if not attempt.held_before_release and let_go is not None:
-            record.detail = f"placed early, over the place bin: {let_go.as_text()}"
