@@ -1,11 +1,12 @@
 """The picture of pushes in the sim: before and after, the push drawn where it goes.
 
 ``python -m cell.lab.push_figure [OUT.png] [--config configs/ur5_sim.yaml]`` spawns, in the
-config's sim cell, a box lying against a wall and a pair of boxes pressed together, plans each
-one's best push with :class:`perception.push.PushPlanner` (as the ladder's ``push`` rung does),
-checks it with the planner and runs it through the driver interfaces, then shows the camera's
-frame before (the push as an arrow, its start as a dot) and after, with the grasps the detector
-finds in each. Everything drawn comes from the code the cell runs.
+config's sim cell, a box lying against a wall, a pair of boxes pressed together and a 2 x 2
+block of packed boxes, plans each one's best push with :class:`perception.push.PushPlanner` (as
+the ladder's ``push`` rung does), checks it with the planner and runs it through the driver
+interfaces, then shows the camera's frame before (the push as an arrow, its start as a dot) and
+after, with the grasps the detector finds in each. Everything drawn comes from the code the cell
+runs.
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ from perception.push import Push, PushPlanner
 from perception.viz import annotate
 
 ARROW = (0, 200, 255)  # BGR
+PACKED_BOX_M = (0.055, 0.04, 0.03)  # the gap drag's block: boxes40's boxes [m] ...
+PACKED_GAP_M = 0.012  # ... 12 mm apart, in a 2 x 2 block [m]
 
 
 def _pixel(frame: RGBDFrame, p: np.ndarray) -> tuple[int, int]:
@@ -83,6 +86,19 @@ def main(argv: list[str] | None = None) -> int:
                 ObjectSpec("b", "box", "box", (0.05, 0.09, 0.04), "", green),
                 (b.center[0] + 0.0255, b.center[1], floor + 0.021),
             ),
+        ],
+        "gap drag": [
+            (
+                ObjectSpec(f"box_{i}", "box", "box", PACKED_BOX_M, "", green),
+                (
+                    b.center[0] + sx * (PACKED_BOX_M[0] + PACKED_GAP_M) / 2,
+                    b.center[1] + sy * (PACKED_BOX_M[1] + PACKED_GAP_M) / 2,
+                    floor + PACKED_BOX_M[2] / 2 + 0.001,
+                ),
+            )
+            for i, (sx, sy, colour) in enumerate(
+                ((-1, -1, red), (-1, 1, green), (1, -1, green), (1, 1, green))
+            )
         ],
     }
 
