@@ -22,12 +22,10 @@ what depth sees:
   object's top moves it; a round object rolls). It is the last resort, and it needs a gripper
   whose pads give a little: ``drag_press_m: 0`` turns it off (the real configs do; see
   docs/controller.md);
-- **gap drag** — the same press and draw for an object hemmed in along one of its axes: a gap
-  to a neighbour or a wall too narrow for a finger on one side, room for both fingers along the
-  axis in all (packed boxes, 8-16 mm apart, beside a hole). It is drawn along that axis until a
-  finger fits on each side (:func:`perception.room.finger_room_slides`), only when its visible
-  top is one flat face (``GAP_DRAG_FLAT_SHARE`` of its points): pressed on part of it (the upper
-  box of a stack, a ridge) it would turn or topple. Ranked after the wall drag.
+- **gap drag** — the same press and draw along an axis on which a neighbour or a wall leaves no
+  room for a finger (packed boxes 8-16 mm apart), until a finger fits on each side
+  (:func:`perception.room.finger_room_slides`); only an object whose visible top is one flat
+  face (``GAP_DRAG_FLAT_SHARE``): pressed on part of it (a stack's upper box) it would topple.
 
 Where a push may go: the hand lowered at its start must fit the bin and land on nothing but, for
 a drag, the target's own top; along the path every pose must stay inside the walls and the
