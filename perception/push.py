@@ -350,22 +350,25 @@ class PushPlanner:
             (0.0, 1.0): float(xy[:, 1].min() - lo[1]),
             (0.0, -1.0): float(hi[1] - xy[:, 1].max()),
         }
+        # What the fingertips press on: the object's top within the press (a box's whole top, a
+        # lying cylinder's ridge).
+        top = float(np.percentile(high[:, 2], DRAG_TOP_PERCENTILE))
+        on_top = high[:, 2] >= top - p.drag_press_m - DRAG_ZONE_M
+        zone, thinned = high[on_top, :2], thin_points(xy)
         out: list[_Candidate] = []
         inward = [np.array(n) for n, gap in gaps.items() if gap < p.touching_m]
         if inward:
             d = np.sum(inward, axis=0)
             d = d / float(np.linalg.norm(d))
-            slide = min(
-                p.drag_distance_m, room_ahead(thin_points(xy), d, obstacles_xy, lo, hi) - ROOM_MARGIN_M
-            )
+            slide = min(p.drag_distance_m, room_ahead(thinned, d, obstacles_xy, lo, hi) - ROOM_MARGIN_M)
             if slide >= MIN_PUSH_M / 2:
-                out += self._drag_at(high, d, slide, "wall_drag", -2.0 + slide)
-        if self._flat_share(high) < GAP_DRAG_FLAT_SHARE:
+                out += self._drag_at(zone, top, d, slide, "wall_drag", -2.0 + slide)
+        if float(np.mean(on_top)) < GAP_DRAG_FLAT_SHARE:
             return out  # pressed on part of it (one box of a stack, a ridge), it would turn or topple
         g = self.fit.params
         spec = self.fit.hand.spec
         for s in finger_room_slides(
-            thin_points(xy),
+            thinned,
             obstacles_xy,
             lo,
             hi,
@@ -374,29 +377,22 @@ class PushPlanner:
             min_slide_m=MIN_PUSH_M / 2,
             max_slide_m=p.drag_distance_m,
         ):
-            out += self._drag_at(high, s.d, s.distance, "gap_drag", -2.5 + s.room_after)
+            out += self._drag_at(zone, top, s.d, s.distance, "gap_drag", -2.5 + s.room_after)
         return out
 
-    def _flat_share(self, high: FloatArray) -> float:
-        """The share of the object's points ``high`` (N, 3) on its top, within the press of it."""
-        top = float(np.percentile(high[:, 2], DRAG_TOP_PERCENTILE))
-        return float(np.mean(high[:, 2] >= top - self.params.drag_press_m - DRAG_ZONE_M))
-
     def _drag_at(
-        self, high: FloatArray, d: FloatArray, slide: float, policy: str, score: float
+        self, zone: FloatArray, top: float, d: FloatArray, slide: float, policy: str, score: float
     ) -> list[_Candidate]:
-        """The hand poses of one drag of the object ``high`` (N, 3) by ``slide`` [m] along ``d``.
+        """The hand poses of one drag by ``slide`` [m] along ``d`` of the object whose top, at
+        height ``top`` [m], the fingertips press on at ``zone`` (N, 2) [m].
 
-        What the fingertips press on: the object's top within the press (a box's whole top, a
-        lying cylinder's ridge). The first contact is that zone's trailing point (nearest the
-        wall(s) of a wall drag), ``DRAG_INSET_M`` in; the hand closing along the drag (rear
-        finger there) or across it (fingers there, the palm leaning by the largest tilt: in a
-        corner the palm's length would meet the other wall), moved along by ``DRAG_STEP_M`` at a
-        time until it fits (:meth:`pushes` checks the fingertips still land on the zone).
+        The first contact is the zone's trailing point (nearest the wall(s) of a wall drag),
+        ``DRAG_INSET_M`` in; the hand closing along the drag (rear finger there) or across it
+        (fingers there, the palm leaning by the largest tilt: in a corner the palm's length
+        would meet the other wall), moved along by ``DRAG_STEP_M`` at a time until it fits
+        (:meth:`pushes` checks the fingertips still land on the zone).
         """
         p = self.params
-        top = float(np.percentile(high[:, 2], DRAG_TOP_PERCENTILE))
-        zone = high[high[:, 2] >= top - p.drag_press_m - DRAG_ZONE_M, :2]
         across = np.array([-d[1], d[0]])
         contact = (float((zone @ d).min()) + DRAG_INSET_M) * d + float(np.median(zone @ across)) * across
         tcp_z = top - p.drag_press_m + TIP_BELOW_TCP_M
