@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
+from scipy.linalg.lapack import dposv
 
 from core.gripper import grasp_frame
 from motion.errors import Unreachable
@@ -46,6 +47,16 @@ def _describe(T: FloatArray) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, yaw {np.degrees(yaw):.0f} deg"
 
 
+def _solve_spd(A: FloatArray, b: FloatArray) -> FloatArray:
+    """``A^-1 b`` for a symmetric positive-definite ``A`` (the damped ``J J^T``), by Cholesky.
+
+    LAPACK's ``dposv`` directly: ``np.linalg.solve``'s checks cost four times the solve itself
+    at this size (6 x 6), and the IK solves once per iteration.
+    """
+    _, x, info = dposv(A, b)
+    return np.asarray(x if info == 0 else np.linalg.solve(A, b), dtype=np.float64)
+
+
 def solve_from(
     kin: ArmKinematics, T_world_target: FloatArray, seed: FloatArray, params: IKParams
 ) -> tuple[FloatArray, float, float]:
@@ -60,7 +71,7 @@ def solve_from(
     damping = params.damping * np.eye(6)
     history: list[float] = []
     for i in range(params.max_iterations):
-        current = kin.fk_se3(q)
+        current, J = kin.pose_and_jacobian(q)
         err = pin.log6(current.actInv(target)).vector
         # Norms as np.linalg.norm takes them (the square root of the dot), without its overhead.
         e_pos, e_rot = math.sqrt(err[:3] @ err[:3]), math.sqrt(err[3:] @ err[3:])
@@ -70,8 +81,7 @@ def solve_from(
         history.append(size)
         if i >= STALL_WINDOW and size > STALL_FAR and size > 0.9 * history[i - STALL_WINDOW]:
             break
-        J = kin.local_jacobian(q)
-        dq = J.T @ np.linalg.solve(J @ J.T + damping, err)
+        dq = J.T @ _solve_spd(J @ J.T + damping, err)
         biggest = max(dq.max(), -dq.min())  # the largest |dq|, in two cheap reductions
         if biggest > params.step_limit_rad:
             dq *= params.step_limit_rad / biggest

@@ -43,11 +43,17 @@ class ArmKinematics:
         self.tcp = self.model.getFrameId(TCP_FRAME)
         self._order = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in spec.arm_joints])
         self._order_v = np.array([self.model.joints[self.model.getJointId(n)].idx_v for n in spec.arm_joints])
+        self._identity_order = bool(
+            (self._order == np.arange(self.model.nq)).all()
+            and (self._order_v == np.arange(self.model.nv)).all()
+        )
         self.limits: JointLimits = spec.limits
         self.n = len(spec.arm_joints)
 
     def to_model(self, q: FloatArray) -> FloatArray:
         """Spec-ordered joints -> the reduced model's configuration vector."""
+        if self._identity_order:
+            return np.asarray(q, dtype=float)
         out = np.zeros(self.model.nq)
         out[self._order] = q
         return out
@@ -68,16 +74,13 @@ class ArmKinematics:
         base = np.asarray(points, dtype=float)
         return base @ self.T_world_base[:3, :3].T + self.T_world_base[:3, 3]
 
-    def fk_se3(self, q: FloatArray) -> pin.SE3:
-        """Base-frame TCP pose as a Pinocchio SE3 (for the IK's error)."""
-        pin.framesForwardKinematics(self.model, self.data, self.to_model(q))
-        return self.data.oMf[self.tcp].copy()
-
-    def local_jacobian(self, q: FloatArray) -> FloatArray:
-        """(6, n) TCP Jacobian in the TCP's own frame, columns in spec order."""
-        qm = self.to_model(q)
-        J = pin.computeFrameJacobian(self.model, self.data, qm, self.tcp, pin.LOCAL)
-        return np.asarray(J[:, self._order_v], dtype=float)
+    def pose_and_jacobian(self, q: FloatArray) -> tuple[pin.SE3, FloatArray]:
+        """Base-frame TCP pose (a Pinocchio SE3, for the IK's error) and its (6, n) Jacobian in the
+        TCP's own frame, columns in spec order, from one forward pass at joints ``q`` [rad]."""
+        pin.computeJointJacobians(self.model, self.data, self.to_model(q))
+        pose = pin.updateFramePlacement(self.model, self.data, self.tcp)
+        J = pin.getFrameJacobian(self.model, self.data, self.tcp, pin.LOCAL)
+        return pose, J if self._identity_order else np.asarray(J[:, self._order_v], dtype=float)
 
     def clip(self, q: FloatArray) -> FloatArray:
         """``q`` [rad] within the joint limits (``np.clip``'s result, at a fraction of its overhead)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from cell.config import load_config
@@ -68,3 +69,22 @@ def test_yaw_symmetry_keeps_the_wrist_near_its_current_angle() -> None:
     # Both requests are the same grasp: the solver returns the same joints either way.
     np.testing.assert_allclose(q_a, q_b, atol=1e-3)
     assert abs(q_a[-1] - q0[-1]) <= np.pi / 2 + 0.2
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_the_ik_step_pose_and_jacobian_match_fk_and_finite_differences(robot: str) -> None:
+    """One forward pass gives the IK both its error and its step: the TCP pose it returns is FK's,
+    and each Jacobian column (the TCP's own frame) is the pose's change per radian of that joint."""
+    kin, _ = cell(robot)
+    rng = np.random.default_rng(3)
+    lo, hi = np.maximum(kin.limits.lower, -np.pi), np.minimum(kin.limits.upper, np.pi)
+    for _ in range(3):
+        q = rng.uniform(lo, hi)
+        pose, J = kin.pose_and_jacobian(q)
+        np.testing.assert_allclose(kin.T_world_base @ pose.homogeneous, kin.fk(q), atol=1e-12)
+        for j in range(kin.n):
+            dq = np.zeros(kin.n)
+            dq[j] = 1e-6
+            moved, _ = kin.pose_and_jacobian(q + dq)
+            twist = pin.log6(pose.actInv(moved)).vector / 1e-6
+            np.testing.assert_allclose(twist, J[:, j], atol=1e-4)
