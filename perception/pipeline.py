@@ -277,8 +277,7 @@ class GraspDetector:
         order = rank_order(np.array([v.object_height for v in valid]), scores)
         lap("scoring")
         poses = [
-            dataclasses.replace(v, score=score, rect=dataclasses.replace(v.rect, score=score))
-            for v, score in zip((valid[i] for i in order), scores[order].tolist(), strict=True)
+            valid[i].scored(score) for i, score in zip(order.tolist(), scores[order].tolist(), strict=True)
         ]
         angle = np.deg2rad(self.params.avoid_angle_deg)
         grasps: list[GraspPose] = []

@@ -129,6 +129,16 @@ class GraspPose:
     tilt: float = 0.0
     kind: GraspKind = GraspKind.NORMAL
 
+    def scored(self, score: float) -> GraspPose:
+        """This grasp with ``score`` on it and on its rect (positional construction: the ranking
+        scores every valid grasp of a frame, and ``dataclasses.replace`` costs several times more)."""
+        r = self.rect
+        rect = GraspRect(r.center, r.angle, r.opening, r.finger_width, r.source, r.region, score)
+        return GraspPose(
+            self.position, self.yaw, self.opening, self.approach_depth, self.object_height, score, rect,
+            self.tilt, self.kind,
+        )  # fmt: skip
+
     def tcp_pose(self) -> FloatArray:
         """(4, 4) the TCP's world pose at closing."""
         return grasp_frame(self.position, self.yaw, self.tilt)

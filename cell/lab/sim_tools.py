@@ -234,6 +234,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 def cmd_bench_perception(args: argparse.Namespace) -> int:
     import cv2
 
+    from cell.camera_view import pick_bin_roi
     from drivers.sim import generate_scene
     from drivers.sim.scene import SceneKind
     from perception.bench import bench_perception
@@ -261,6 +262,8 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         params = params.model_copy(update={"scorer": args.scorer})
     if args.detector:
         params = params.model_copy(update={"detector": args.detector})
+    detector = GraspDetector(params, background, config_hand(config), config.layout.pick_bin)
+    detector.roi = pick_bin_roi(config.layout, by_count[min(by_count)][0])  # as calibration sets it
     result = {
         "benchmark": "perception",
         "config": str(config.path),
@@ -268,11 +271,8 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         "detector": params.detector,
         "threads": "1 (NumPy/OpenCV/torch calls on the calling thread)",
         "allocator": "glibc defaults" if args.default_allocator else "keeps freed memory (cell/allocator.py)",
-        **bench_perception(
-            by_count,
-            GraspDetector(params, background, config_hand(config), config.layout.pick_bin),
-            args.repeats,
-        ),
+        "roi": "the pick bin's image area, as the controller's calibration sets it",
+        **bench_perception(by_count, detector, args.repeats),
     }
     print(json.dumps(result) if args.json else json.dumps(result, indent=2))
     return 0

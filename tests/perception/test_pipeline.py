@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ from perception.candidates import CandidateParams, frame_candidates
 from perception.mip import hull_patches, is_rectangular, mip_grasps
 from perception.pipeline import GraspDetector, PerceptionParams
 from perception.regions import find_regions
-from perception.types import GraspRect, Reject
+from perception.types import GraspKind, GraspPose, GraspRect, Reject
 from perception.validation import validate
 from tests.perception.synthetic import (
     FIT,
@@ -183,3 +185,17 @@ def test_an_upright_mug_seen_as_a_thin_rim_is_one_disk_to_grasp_across() -> None
     assert region.area > 0.9 * np.pi * 22**2  # the interior belongs to the mug
     assert region.height == pytest.approx(0.06, abs=0.005)  # from the rim, not the floor inside
     assert result.grasps and all(g.rect.opening > 2 * 22 for g in result.grasps)
+
+
+def test_a_scored_grasp_differs_from_its_grasp_in_the_score_alone() -> None:
+    """``GraspPose.scored`` builds its copy field by field: a field added later must reach it too."""
+    rect = GraspRect((100.0, 80.0), 0.4, 30.0, 12.0, "pca", 3, 0.1)
+    pose = GraspPose(np.array([0.3, -0.2, 0.05]), 0.4, 0.05, 0.01, 0.04, 0.1, rect, 0.17, GraspKind.TILTED)
+    scored = pose.scored(0.9)
+    assert scored == dataclasses.replace(pose, score=0.9, rect=dataclasses.replace(rect, score=0.9))
+    assert [f.name for f in dataclasses.fields(GraspPose)] == [
+        "position", "yaw", "opening", "approach_depth", "object_height", "score", "rect", "tilt", "kind"
+    ]  # fmt: skip
+    assert [f.name for f in dataclasses.fields(GraspRect)] == [
+        "center", "angle", "opening", "finger_width", "source", "region", "score"
+    ]  # fmt: skip
