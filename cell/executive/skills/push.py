@@ -2,16 +2,20 @@
 so), above the start, down, along the floor — then rise.
 
 The object pushes back: the arm may end the push off its planned joints (an object that would
-not slide, a wedge against a wall). So the rise is planned afresh from the joints measured after
-the push (straight back out along the hand's approach axis by the plan's pre-grasp distance),
-checked against the cell model like every plan, then the arm goes back to observe. The push
-is judged on the next frame (``verifying``): its target moved or not
-(:func:`perception.push.region_moved`). Nothing is held, so no grip is checked here.
+not slide, a wedge against a wall). The way in may stop short too, where the hand meets what
+depth did not show (a box stacked higher than the frame said, one that moved since): then the
+stroke is not run (``start_error_rad`` in the journal), and the push is judged like any other.
+So the rise is planned afresh from the joints measured after the push (straight back out along
+the hand's approach axis by the plan's pre-grasp distance), checked against the cell model like
+every plan, then the arm goes back to observe. The push is judged on the next frame
+(``verifying``): its target moved or not (:func:`perception.push.region_moved`). Nothing is held,
+so no grip is checked here.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
@@ -22,6 +26,11 @@ from cell.executive.table import Outcome
 from core import StepName
 from motion.plan import Step, check_collisions
 from motion.trajectory import cartesian_line
+
+# The way in to a push's start ends this close to it (1e-4 rad measured after drags pressed into
+# a box top); further off, the hand met something there that depth did not show, and the stroke
+# from the planned start would not be taken by the arm (the real guard's default tolerance).
+BLOCKED_RAD = 0.01
 
 
 class ExecutePush(Skill):
@@ -35,17 +44,25 @@ class ExecutePush(Skill):
         record, motion = attempt.record, rig.motion
         steps = [s for s in attempt.steps if s.name not in (StepName.LIFT, StepName.RETREAT)]
         beside = Beside()
+        last: Step | None = steps[-1]
         try:
             for step in steps:
                 if step.overlap:  # the fingers close beside the move to the pre-grasp (both timed)
                     await beside.start(run_recorded(ctx, step))
                     continue
+                if step.name is StepName.PUSH and step.trajectory is not None:
+                    off = await self._short_of(ctx, step.trajectory.positions[0])
+                    if off > BLOCKED_RAD:  # the way in met what depth did not show: no stroke
+                        last = None
+                        if record.push is not None:
+                            record.push["start_error_rad"] = round(off, 4)
+                        break
                 await run_recorded(ctx, step)
                 await beside.join()
         finally:
             await beside.cancel()
         q = (await rig.arm.joint_state()).position
-        pushed = steps[-1].trajectory
+        pushed = last.trajectory if last is not None else None
         if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]
             record.push["end_error_rad"] = round(float(np.abs(q - pushed.positions[-1]).max()), 4)
         q = rig.kin.clip(q)  # the arm may stand a hair past a limit it was pushed against
@@ -80,3 +97,9 @@ class ExecutePush(Skill):
         record.phases[StepName.RETREAT] = round(rig.now() - t0, 4)
         record.motion_s += rig.now() - t0 if out is None else 0.0
         return Outcome.PUSHED
+
+    @staticmethod
+    async def _short_of(ctx: SkillContext, start: npt.NDArray[np.float64]) -> float:
+        """How far [rad, the largest joint's] the arm stands from the push stroke's start."""
+        q = (await ctx.rig.arm.joint_state()).position
+        return float(np.abs(q - start).max())

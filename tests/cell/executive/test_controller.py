@@ -334,3 +334,34 @@ def test_after_a_failure_the_ladder_tries_the_other_objects_then_climbs_on_the_f
         assert all(f is not None for f in failures(cell)[-3:])  # three failed actions in a row
     else:
         assert ending is Ending.CLEARED and cell.bin.boxes == []
+
+
+def test_a_push_whose_way_in_is_blocked_skips_its_stroke_and_rises_without_a_fault(tmp_path: Path) -> None:
+    """The hand meets what depth did not show on its way down to a push's start (here the arm
+    stops halfway down, like the sim's drags onto a box stacked higher than the frame said): the
+    stroke from the planned start is not sent (the arm would refuse it and the cell fault), the
+    hand rises from where it stands and the push is judged like any other. The UR5's fake cell:
+    there the box a grasp failed on is pushed later (Baxter and YuMi grasp it again instead)."""
+    cell = make_cell(tmp_path, "ur5", grips=[Grip.EMPTY])
+    arm = cell.arm
+    execute = arm.execute
+    blocked: list[int] = []  # trajectories run in each push before the stroke would have been
+    short: list[float] = []  # how far the arm stopped from the push's start [rad]
+
+    async def stopping_short(trajectory):  # type: ignore[no-untyped-def]
+        result = await execute(trajectory)
+        if cell.controller.state == "running_pushing":
+            blocked.append(len(arm.executed))
+            if len(blocked) == 2:  # the way in of the first push (pre-grasp, then down): halfway
+                arm.q = trajectory.positions[len(trajectory.positions) // 2].copy()
+                short.append(float(np.abs(arm.q - trajectory.positions[-1]).max()))
+        return result
+
+    arm.execute = stopping_short  # type: ignore[method-assign]
+    clear(cell)
+    pushes = [a for a in cell.records("attempt") if a["action"] == "push"]
+    assert pushes and cell.controller.state != "fault" and not cell.records("fault")
+    first = pushes[0]
+    assert short[0] > 0.01 and first["push"]["start_error_rad"] == pytest.approx(short[0], abs=1e-4)
+    assert "end_error_rad" not in first["push"]
+    assert "push" not in first["phases"] and first["phases"]["lift"] > 0.0  # no stroke, a rise
