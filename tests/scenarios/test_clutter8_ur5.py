@@ -26,8 +26,10 @@ def test_clutter8_on_the_ur5_holds_its_success_and_completion_rates(tmp_path: Pa
         f"declutter {declutter['successes']}/{declutter['trials']}, kinds {row['failure_kinds']}"
     )
     assert row["scenes"] == SCENES and row["faults"] == 0
-    # Measured with the default (CNN) scorer: grasp success 47/51 = 92.2 %, completion 6/6,
-    # declutter 48/48, action efficiency 47/54 = 87.0 % (before the blended, full-speed motion
+    # Measured with the default (CNN) scorer: grasp success 46/51 = 90.2 %, completion 5/6,
+    # declutter 47/48 (with the one-pass IK of December 24, whose joints differ from the IK
+    # before by 1e-13 rad: the sim's contacts diverge from that alone; before it 47/51, 6/6,
+    # 48/48, action efficiency 47/54 = 87.0 %; before the blended, full-speed motion
     # of issue #19: 48/52, 6/6, 48/48, 48/55; before the recovery of issue #18:
     # 45/59, 3/6, 45/48; before the one gripper model of issue #17: 35/53, 1/6, 35/48; before
     # the perception coverage work of issue #4: 33/53, 1/6, 33/48).
