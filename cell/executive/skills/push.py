@@ -27,9 +27,10 @@ from core import StepName
 from motion.plan import Step, check_collisions
 from motion.trajectory import cartesian_line
 
-# The way in to a push's start ends this close to it (1e-4 rad measured after drags pressed into
-# a box top); further off, the hand met something there that depth did not show, and the stroke
-# from the planned start would not be taken by the arm (the real guard's default tolerance).
+# A push that goes as planned, drags pressed into a box top included, ends within 3e-4 rad of its
+# planned joints (105 pushes of two sim runs); a way in further off than this met something there
+# that depth did not show, and the arm would refuse the stroke from the planned start (the real
+# guard's default start tolerance).
 BLOCKED_RAD = 0.01
 
 
