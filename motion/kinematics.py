@@ -51,7 +51,8 @@ class ArmKinematics:
         self.n = len(spec.arm_joints)
 
     def to_model(self, q: FloatArray) -> FloatArray:
-        """Spec-ordered joints -> the reduced model's configuration vector."""
+        """Spec-ordered joints -> the reduced model's configuration vector (``q`` itself, as a float
+        array, where the two orders agree: callers only read it)."""
         if self._identity_order:
             return np.asarray(q, dtype=float)
         out = np.zeros(self.model.nq)
