@@ -15,7 +15,6 @@ so no grip is checked here.
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 
 from cell.executive.context import SkillContext
 from cell.executive.skill import Skill
@@ -45,16 +44,17 @@ class ExecutePush(Skill):
         record, motion = attempt.record, rig.motion
         steps = [s for s in attempt.steps if s.name not in (StepName.LIFT, StepName.RETREAT)]
         beside = Beside()
-        last: Step | None = steps[-1]
+        pushed = steps[-1].trajectory  # the stroke, unless the way in stops short of it
         try:
             for step in steps:
                 if step.overlap:  # the fingers close beside the move to the pre-grasp (both timed)
                     await beside.start(run_recorded(ctx, step))
                     continue
                 if step.name is StepName.PUSH and step.trajectory is not None:
-                    off = await self._short_of(ctx, step.trajectory.positions[0])
+                    q = (await rig.arm.joint_state()).position
+                    off = float(np.abs(q - step.trajectory.positions[0]).max())
                     if off > BLOCKED_RAD:  # the way in met what depth did not show: no stroke
-                        last = None
+                        pushed = None
                         if record.push is not None:
                             record.push["start_error_rad"] = round(off, 4)
                         break
@@ -63,7 +63,6 @@ class ExecutePush(Skill):
         finally:
             await beside.cancel()
         q = (await rig.arm.joint_state()).position
-        pushed = last.trajectory if last is not None else None
         if pushed is not None and record.push is not None:  # how far the object held the arm back [rad]
             record.push["end_error_rad"] = round(float(np.abs(q - pushed.positions[-1]).max()), 4)
         q = rig.kin.clip(q)  # the arm may stand a hair past a limit it was pushed against
@@ -98,9 +97,3 @@ class ExecutePush(Skill):
         record.phases[StepName.RETREAT] = round(rig.now() - t0, 4)
         record.motion_s += rig.now() - t0 if out is None else 0.0
         return Outcome.PUSHED
-
-    @staticmethod
-    async def _short_of(ctx: SkillContext, start: npt.NDArray[np.float64]) -> float:
-        """How far [rad, the largest joint's] the arm stands from the push stroke's start."""
-        q = (await ctx.rig.arm.joint_state()).position
-        return float(np.abs(q - start).max())
