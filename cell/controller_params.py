@@ -46,6 +46,12 @@ class ControllerParams(StrictParams):
         description="the stop rule: failed actions in a row (a push that moved its object is not one)",
     )
     max_pushes_per_scene: int = Field(8, ge=0, description="keeps a scene with pushes finite")
+    max_pushes_in_a_row: int = Field(
+        4,
+        ge=1,
+        description="pushes with no grasp between them (each frame after them had nothing to grasp); "
+        "then no push until a grasp is tried (docs/controller.md, 'The nudge loop')",
+    )
     memory_change_m: float = Field(
         0.006, gt=0.0, description="depth change that frees a remembered failure (a few sensor sigmas) [m]"
     )

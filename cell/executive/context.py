@@ -127,6 +127,8 @@ class SceneContext:
         consecutive_failures: Failed attempts since the last success (the stop rule counts them).
         empty_frames: Frames in a row that showed no object.
         pushes: Pushes begun in this scene (``controller.max_pushes_per_scene`` bounds them).
+        pushes_in_a_row: Pushes since the last grasp was planned (``controller.max_pushes_in_a_row``
+            bounds them): a push is chosen only when no object of the frame can be grasped.
     """
 
     scene: int
@@ -144,6 +146,7 @@ class SceneContext:
     empty_frames: int = 0
     cleared: bool = False
     pushes: int = 0
+    pushes_in_a_row: int = 0
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""

@@ -92,12 +92,14 @@ class PlanPick(Skill):
             return Outcome.FAILED
         if attempt.push is not None:
             scene.pushes += 1
+            scene.pushes_in_a_row += 1
             record.action, record.push = "push", attempt.push.as_json()
             attempt.steps = list(attempt.plan.steps) if attempt.plan is not None else []
             return outcome
         grasp, plan = attempt.grasp, attempt.plan
         if grasp is None or plan is None:
             raise CellError(f"rung {record.rung} planned nothing (a rung error)")
+        scene.pushes_in_a_row = 0
         record.grasp = grasp_json(grasp)
         if rig.params.concurrency:
             attempt.steps, attempt.capture_at = split_for_capture(

@@ -18,7 +18,7 @@ from cell.events import AttemptEnded, Ending, StateChanged
 from cell.executive.controller import CellFault
 from cell.metrics import compute_metrics
 from core import DriverError
-from tests.cell.fakes import ROBOTS, THREE_BOXES, FakeCell, Grip, make_cell, sim_config
+from tests.cell.fakes import ROBOTS, THREE_BOXES, Box, FakeCell, Grip, make_cell, sim_config
 
 EXECUTING = [f"running_executing_{p}" for p in ("approach", "grasp", "lift", "transfer", "place", "retreat")]
 
@@ -365,3 +365,33 @@ def test_a_push_whose_way_in_is_blocked_skips_its_stroke_and_rises_without_a_fau
     assert short[0] > 0.01 and first["push"]["start_error_rad"] == pytest.approx(short[0], abs=1e-4)
     assert "end_error_rad" not in first["push"]
     assert "push" not in first["phases"] and first["phases"]["lift"] > 0.0  # no stroke, a rise
+
+
+@pytest.mark.parametrize(("in_a_row", "pushes"), [(None, 4), (100, 8)])
+def test_pushes_that_leave_nothing_to_grasp_stop_after_max_pushes_in_a_row(
+    tmp_path: Path, in_a_row: int | None, pushes: int
+) -> None:
+    """The nudge loop: a box wider than the UR5's stroke every way (no grasp validates) moves
+    under each push (it lies 15 mm to one side after odd pushes, to the other after even ones), so
+    no push fails and the memory keeps nothing; only ``max_pushes_in_a_row`` (4) stops the
+    pushing, then three frames with no action end the scene. Without it, the scene's bound
+    (``max_pushes_per_scene``, 8) does."""
+    settings = {} if in_a_row is None else {"max_pushes_in_a_row": in_a_row}
+    cell = make_cell(tmp_path, "ur5", **settings)
+    begun: list[str] = []  # the pushes begun so far
+    cell.on(StateChanged, lambda e: begun.append(e.state) if e.state == "running_pushing" else None)
+    execute = cell.arm.execute
+
+    async def moving_the_box(trajectory):  # type: ignore[no-untyped-def]
+        result = await execute(trajectory)
+        if cell.controller.state == "running_pushing" and cell.bin.boxes:
+            side = 0.015 if len(begun) % 2 else -0.015
+            cell.bin.boxes[0] = dataclasses.replace(cell.bin.boxes[0], dx=side)
+        return result
+
+    cell.arm.execute = moving_the_box  # type: ignore[method-assign]
+    assert clear(cell, (Box(0.0, 0.0, 0.11, 0.11, 0.03),)) is Ending.GAVE_UP
+    attempts = cell.records("attempt")
+    assert [a["action"] for a in attempts] == ["push"] * pushes + ["grasp"] * 3
+    assert all(a["success"] for a in attempts[:pushes])  # every push moved the box
+    assert [a["failure"] for a in attempts[pushes:]] == ["no_feasible_grasp"] * 3
