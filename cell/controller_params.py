@@ -49,8 +49,8 @@ class ControllerParams(StrictParams):
     max_pushes_in_a_row: int = Field(
         4,
         ge=1,
-        description="pushes with no grasp between them (each frame after them had nothing to grasp); "
-        "then no push until a grasp is tried (docs/controller.md, 'The nudge loop')",
+        description="pushes with no grasp between them that count as progress; the stop rule counts "
+        "each push beyond as a failed action, moved or not (docs/controller.md, 'The nudge loop')",
     )
     memory_change_m: float = Field(
         0.006, gt=0.0, description="depth change that frees a remembered failure (a few sensor sigmas) [m]"

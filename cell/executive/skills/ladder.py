@@ -96,8 +96,6 @@ class PushRung(Rung):
         scene, rig = ctx.scene, ctx.rig
         if scene.pushes >= rig.params.max_pushes_per_scene:
             return Outcome.FAILED
-        if scene.pushes_in_a_row >= rig.params.max_pushes_in_a_row:  # the nudge loop (docs/controller.md)
-            return Outcome.FAILED
         attempt = scene.current_attempt()
         perceived = attempt.perceived
         detector = rig.calibrated.detector

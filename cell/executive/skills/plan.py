@@ -93,7 +93,7 @@ class PlanPick(Skill):
         if attempt.push is not None:
             scene.pushes += 1
             scene.pushes_in_a_row += 1
-            record.action, record.push = "push", attempt.push.as_json()
+            record.action, record.push = "push", {**attempt.push.as_json(), "in_a_row": scene.pushes_in_a_row}
             attempt.steps = list(attempt.plan.steps) if attempt.plan is not None else []
             return outcome
         grasp, plan = attempt.grasp, attempt.plan

@@ -8,7 +8,10 @@ their verdict; every attempt is closed here, after the next frame, so its cycle 
 arm's wait for that frame.
 
 The stop rule counts failed actions in a row: a pick that succeeded and a push that moved its
-object end the run; a failure adds one (a blind camera is not an action).
+object end the run; a failure adds one (a blind camera is not an action). So does a push that
+moved its object when more than ``controller.max_pushes_in_a_row`` pushes came without a grasp
+between them (each chosen because nothing in its frame could be grasped): the nudge loop of an
+object no push makes graspable ends like three failed grasps.
 """
 
 from __future__ import annotations
@@ -47,7 +50,10 @@ class Verify(Skill):
         scene.attempt = None
         rig.events.emit(AttemptEnded(scene.scene, record))
         if record.failure is not FailureKind.CAMERA_BLIND:  # not an action: the camera's health counts it
-            scene.consecutive_failures = 0 if record.success else scene.consecutive_failures + 1
+            progress = record.success and not (
+                attempt.push is not None and scene.pushes_in_a_row > rig.params.max_pushes_in_a_row
+            )
+            scene.consecutive_failures = 0 if progress else scene.consecutive_failures + 1
         if scene.consecutive_failures >= rig.params.max_consecutive_failures:
             return Outcome.GAVE_UP
         if scene.attempts >= rig.params.max_attempts_per_scene:
