@@ -127,8 +127,9 @@ class SceneContext:
         consecutive_failures: Failed attempts since the last success (the stop rule counts them).
         empty_frames: Frames in a row that showed no object.
         pushes: Pushes begun in this scene (``controller.max_pushes_per_scene`` bounds them).
-        pushes_in_a_row: Pushes since the last grasp was planned (``controller.max_pushes_in_a_row``
-            bounds them): a push is chosen only when no object of the frame can be grasped.
+        pushes_in_a_row: Pushes since the last grasp was planned (a push is chosen only when no
+            object of its frame can be grasped); beyond ``controller.max_pushes_in_a_row`` the stop
+            rule counts each push as a failed action.
     """
 
     scene: int

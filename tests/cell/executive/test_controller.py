@@ -367,8 +367,13 @@ def test_a_push_whose_way_in_is_blocked_skips_its_stroke_and_rises_without_a_fau
     assert "push" not in first["phases"] and first["phases"]["lift"] > 0.0  # no stroke, a rise
 
 
+@pytest.mark.parametrize(
+    ("in_a_row", "actions"),
+    [(None, ["push"] * 7), (100, ["push"] * 8 + ["grasp"] * 3)],
+    ids=["default", "off"],
+)
 def test_pushes_that_leave_nothing_to_grasp_count_toward_the_stop_rule_after_max_pushes_in_a_row(
-    tmp_path: Path,
+    tmp_path: Path, in_a_row: int | None, actions: list[str]
 ) -> None:
     """The nudge loop: a box wider than the UR5's stroke every way (no grasp validates) moves
     under each push (it lies 15 mm to one side after odd pushes, to the other after even ones), so
@@ -376,30 +381,25 @@ def test_pushes_that_leave_nothing_to_grasp_count_toward_the_stop_rule_after_max
     without a grasp between them are progress; the stop rule counts each one after as a failed
     action, so the scene ends after 4 + 3 pushes. Without the rule (a bound of 100), the scene's
     bound (``max_pushes_per_scene``, 8) stops the pushing and three frames with no action follow."""
-    for in_a_row, actions in ((None, ["push"] * 7), (100, ["push"] * 8 + ["grasp"] * 3)):
-        settings = {} if in_a_row is None else {"max_pushes_in_a_row": in_a_row}
-        cell = make_cell(tmp_path / str(in_a_row), "ur5", **settings)
-        begun: list[str] = []  # the pushes begun so far
-        cell.on(
-            StateChanged,
-            lambda e, begun=begun: begun.append(e.state) if e.state == "running_pushing" else None,
-        )
-        execute = cell.arm.execute
+    settings = {} if in_a_row is None else {"max_pushes_in_a_row": in_a_row}
+    cell = make_cell(tmp_path, "ur5", **settings)
+    pushes_begun: list[StateChanged] = []
+    cell.on(StateChanged, lambda e: pushes_begun.append(e) if e.state == "running_pushing" else None)
+    execute = cell.arm.execute
 
-        async def moving_the_box(trajectory, cell=cell, begun=begun, execute=execute):  # type: ignore[no-untyped-def]
-            result = await execute(trajectory)
-            if cell.controller.state == "running_pushing" and cell.bin.boxes:
-                side = 0.015 if len(begun) % 2 else -0.015
-                cell.bin.boxes[0] = dataclasses.replace(cell.bin.boxes[0], dx=side)
-            return result
+    async def moving_the_box(trajectory):  # type: ignore[no-untyped-def]
+        result = await execute(trajectory)
+        if cell.controller.state == "running_pushing" and cell.bin.boxes:
+            side = 0.015 if len(pushes_begun) % 2 else -0.015
+            cell.bin.boxes[0] = dataclasses.replace(cell.bin.boxes[0], dx=side)
+        return result
 
-        cell.arm.execute = moving_the_box  # type: ignore[method-assign]
-        assert clear(cell, (Box(0.0, 0.0, 0.11, 0.11, 0.03),)) is Ending.GAVE_UP
-        attempts = cell.records("attempt")
-        assert [a["action"] for a in attempts] == actions
-        pushes = [a for a in attempts if a["action"] == "push"]
-        assert all(a["success"] for a in pushes)  # every push moved the box
-        assert [a["push"]["in_a_row"] for a in pushes] == list(range(1, len(pushes) + 1))
-        assert [a["failure"] for a in attempts[len(pushes) :]] == ["no_feasible_grasp"] * (
-            len(actions) - len(pushes)
-        )
+    cell.arm.execute = moving_the_box  # type: ignore[method-assign]
+    assert clear(cell, (Box(0.0, 0.0, 0.11, 0.11, 0.03),)) is Ending.GAVE_UP
+    attempts = cell.records("attempt")
+    assert [a["action"] for a in attempts] == actions
+    pushes = [a for a in attempts if a["action"] == "push"]
+    assert all(a["success"] for a in pushes)  # every push moved the box
+    assert [a["push"]["in_a_row"] for a in pushes] == list(range(1, len(pushes) + 1))
+    frames = attempts[len(pushes) :]  # the frames with no action after the scene's bound
+    assert [a["failure"] for a in frames] == ["no_feasible_grasp"] * len(frames)
