@@ -12,7 +12,8 @@ Planning the next attempt takes a grasp's plan or refusal from the lookahead whe
 planned that grasp from the joints and opening the arm really has; the arm then waits only for
 what is left of the lookahead's compute time on the drivers' clock. Any other grasp is planned
 there and then. Which grasps are taken never depends on the thread's timing (a grasp the
-lookahead planned is waited for if need be), so a run still reproduces from its seed.
+lookahead planned is waited for if need be, and the failures it skips are those of the memory as
+the frame leaves it, copied when it starts), so a run still reproduces from its seed.
 """
 
 from __future__ import annotations
@@ -100,7 +101,10 @@ class Lookahead:
         """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, once
         ``job``'s detection is in."""
         lookahead = cls(rig, q_start, width_m)
-        lookahead._ready = asyncio.ensure_future(lookahead._prepare(job, memory))
+        # The memory as the frame leaves it, taken now: the attempt under way is judged (and its
+        # failure remembered) before or after the detection is in, as the threads happen to run.
+        seen = memory.as_seen_in(job.frame.depth)
+        lookahead._ready = asyncio.ensure_future(lookahead._prepare(job, seen))
         return lookahead
 
     async def _prepare(self, job: PerceptionJob, memory: FailureMemory) -> None:

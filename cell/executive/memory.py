@@ -107,6 +107,15 @@ class FailureMemory:
         self.failures, self.forgotten = kept, self.forgotten + gone
         return gone
 
+    def as_seen_in(self, depth: npt.NDArray[np.float32]) -> FailureMemory:
+        """A copy of this memory refreshed for the frame with ``depth`` [m]: what the frame's
+        perception will leave of it. Failures judged after this call do not reach the copy, so
+        one who plans from it (the lookahead) sees the same failures however its thread is timed
+        against the scene's."""
+        copy = FailureMemory(self.change_m, list(self.failures), self.forgotten)
+        copy.refresh(depth)
+        return copy
+
     def avoid(self) -> list[GraspPose]:
         """The failed grasps perception skips grasps near."""
         return [f.grasp for f in self.failures if f.grasp is not None]

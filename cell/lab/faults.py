@@ -157,7 +157,9 @@ class FaultyArm(_Wrapping, Arm):
         motion = asyncio.ensure_future(self.inner.execute(trajectory))
         t0 = self.clock()
         try:
-            while not motion.done() and self.clock() - t0 < fault.after_s:
+            # 1e-9 s under after_s: a boundary that falls on a step is met whatever the clock's
+            # last bits (it carries measured compute times), so the fault strikes on that step.
+            while not motion.done() and self.clock() - t0 < fault.after_s - 1e-9:
                 await asyncio.sleep(0)  # the sim arm yields as it steps
         except asyncio.CancelledError:
             motion.cancel()

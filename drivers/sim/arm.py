@@ -201,14 +201,14 @@ class SimArm(Arm):
                 f"trajectory starts {start_error:.3f} rad away from the arm (tolerance {tolerance:.3f} rad)",
             )
         self._stop_requested = False
-        t0 = self.world.now
+        t0 = self.world.steps  # timed by physics steps (SimWorld.physics_since)
         dt = self.world.params.time_step
         steps = 0
         self.world.stepping += 1  # a gripper action beside this motion waits on its steps
         try:
             for i in range(1, len(trajectory.times)):
                 self._hold(trajectory.positions[i], trajectory.velocities[i])
-                while self.world.now - t0 < trajectory.times[i] - 1e-9:
+                while self.world.physics_since(t0) < trajectory.times[i] - 1e-9:
                     self.world.step()
                     steps += 1
                     if steps % YIELD_EVERY_STEPS == 0:
@@ -238,8 +238,9 @@ class SimArm(Arm):
             self.world.stepping -= 1
         return await self._result(ExecutionOutcome.COMPLETED, t0)
 
-    async def _result(self, outcome: ExecutionOutcome, t0: float) -> ExecutionResult:
-        return ExecutionResult(outcome, await self.joint_state(), self.world.now - t0)
+    async def _result(self, outcome: ExecutionOutcome, t0: int) -> ExecutionResult:
+        """The motion's outcome, ``t0`` its first step count (duration: the physics time since)."""
+        return ExecutionResult(outcome, await self.joint_state(), self.world.physics_since(t0))
 
     async def stop(self) -> None:
         """Zero velocity at once: hold the current position (a running ``execute`` ends STOPPED)."""

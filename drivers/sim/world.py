@@ -2,7 +2,11 @@
 
 Other sim drivers (camera, later arm and gripper) attach to a :class:`SimWorld` and never connect
 to PyBullet themselves. Time in simulation is ``SimWorld.now``: the physics step count times the
-fixed step, so runs are repeatable whatever the host's speed.
+fixed step, plus the compute time the controller charged (:meth:`SimWorld.charge`). Whatever the
+drivers time by physics (a trajectory's samples, a gripper's stall and timeout, settling) they
+count in steps (:meth:`SimWorld.physics_since`): the charged times are measured, so a comparison
+on the clock would fall either side of a boundary with their last bits, and a run would not
+repeat from its seed.
 """
 
 from __future__ import annotations
@@ -280,6 +284,11 @@ class SimWorld(World):
         """Sim time since the last rebuild [s]."""
         return self.steps * self.params.time_step + self._charged
 
+    def physics_since(self, steps: int) -> float:
+        """Physics time [s] stepped since the world's step count was ``steps``: a function of the
+        step counts alone (no charged compute time), so the same steps give the same seconds."""
+        return (self.steps - steps) * self.params.time_step
+
     def step(self, n: int = 1) -> None:
         """Advance physics by ``n`` fixed steps."""
         self._require_ready("step")
@@ -424,11 +433,11 @@ class SimWorld(World):
 
     def settle(self, timeout_s: float, lin_tol: float = 0.005, ang_tol: float = 0.2) -> float:
         """Step until every object rests for 0.1 s, or ``timeout_s`` passes; returns sim seconds."""
-        start = self.now
+        start = self.steps
         calm_steps = 0
         need = max(1, int(0.1 / self.params.time_step))
         check_every = 8
-        while self.now - start < timeout_s:
+        while self.physics_since(start) < timeout_s:
             self.step(check_every)
             speeds = self.object_speeds()
             if speeds.size == 0 or (speeds[0].max() < lin_tol and speeds[1].max() < ang_tol):
@@ -437,7 +446,7 @@ class SimWorld(World):
                     break
             else:
                 calm_steps = 0
-        return self.now - start
+        return self.physics_since(start)
 
     def ground_truth_location(self, body_id: int) -> str:
         """Where one object is (pick_bin, place_bin, dropped, elsewhere): ground truth."""

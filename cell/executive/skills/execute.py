@@ -130,17 +130,15 @@ def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:
     return Lookahead.start(rig, job, ctx.scene.memory, moves[-1].trajectory.positions[-1], release.width_m)
 
 
-NEXT_FRAME_WAIT_S = 1.0  # longest wall wait [s] for the perception running since the transfer
-
-
 async def next_known(ctx: SkillContext) -> bool:
     """Is the next frame perceived by now on the drivers' clock, with the arm out of the camera's
     view where it stands? (Then the retreat to observe is not needed.)
 
-    In simulation the perception job's result is awaited (at most ``NEXT_FRAME_WAIT_S`` of wall
-    time) because the drivers' clock runs ahead of the wall there: what counts is whether its
-    compute time has passed on that clock since the capture. On hardware (no sim world) the clock
-    is the wall's: the job is done by now or it is late.
+    In simulation the perception job's result is awaited, however long that takes on the wall,
+    because the drivers' clock runs ahead of the wall there: what counts is whether its compute
+    time has passed on that clock since the capture (a wall bound would make the answer, and the
+    arm's path, depend on the machine's load; detecting awaits the same job unbounded anyway). On
+    hardware (no sim world) the clock is the wall's: the job is done by now or it is late.
     """
     scene, rig = ctx.scene, ctx.rig
     job = scene.job
@@ -149,8 +147,8 @@ async def next_known(ctx: SkillContext) -> bool:
     if rig.world is None and not job.future.done():  # the drivers' clock is the wall's: late
         return False
     try:
-        _, seconds = await asyncio.wait_for(asyncio.shield(job.future), NEXT_FRAME_WAIT_S)
-    except Exception:  # late (TimeoutError) or failed: detecting will say what it is
+        _, seconds = await asyncio.shield(job.future)
+    except Exception:  # failed: detecting will say what it is
         return False
     if job.t_capture + seconds > rig.now():
         return False

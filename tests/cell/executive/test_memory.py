@@ -78,3 +78,16 @@ def test_unknown_depth_is_no_change() -> None:
     after = before.copy()
     after[:5] = np.nan  # a reading lost is no evidence of a change
     assert changed_pixels(before, after, 0.006) == 0
+
+
+def test_the_memory_as_a_frame_leaves_it_is_refreshed_for_that_frame_and_keeps_later_failures_out() -> None:
+    before = scene(BOX, NEIGHBOUR)
+    memory = remembered(before)
+    pushed = noisy(scene(((320.0, 180.0), BOX[1], BOX[2]), NEIGHBOUR), 5)
+    assert memory.as_seen_in(noisy(before, 6)).failures == memory.failures  # unchanged there: kept
+    seen = memory.as_seen_in(pushed)
+    assert seen.failures == [] and seen.forgotten == 1  # the frame's own refresh forgets it
+    assert len(memory.failures) == 1 and memory.forgotten == 0  # the memory itself is untouched
+    kept = memory.as_seen_in(noisy(before, 7))
+    memory.add(np.array([0.55, -0.25]), regions(before)[0], noisy(before, 8), K.fx, None, "push")
+    assert len(kept.failures) == 1  # a failure judged after the copy does not reach it
