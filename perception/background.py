@@ -23,6 +23,15 @@ from core.errors import CellError
 from core.params import StrictParams
 
 Mask = npt.NDArray[np.bool_]
+Window = tuple[slice, slice]  # (rows, columns) of a frame
+
+
+def window_slices(box: tuple[int, int, int, int] | None, shape: tuple[int, ...]) -> Window:
+    """The slices of box (x, y, w, h) [px], or of the whole ``shape`` when ``box`` is None."""
+    if box is None:
+        return slice(0, shape[0]), slice(0, shape[1])
+    x, y, w, h = box
+    return slice(y, y + h), slice(x, x + w)
 
 
 class BackgroundError(CellError):
@@ -57,9 +66,16 @@ class BackgroundModel(Protocol):
 
     depth: npt.NDArray[np.float32]  # (H, W) background depth [m], NaN where unknown
 
-    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
+    def foreground(
+        self,
+        frame: RGBDFrame,
+        height: npt.NDArray[np.float32] | None = None,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> Mask:
         """(H, W) foreground of ``frame``; ``height`` is its height above ``depth`` [m] where the
-        caller has computed it already."""
+        caller has computed it already (at least inside ``window``). With ``window`` (x, y, w, h)
+        [px] only that box is looked at (the 3x3 speckle count treats its edge as the frame's):
+        every pixel outside it is background."""
         ...
 
     def refresh(self, frames: Sequence[RGBDFrame]) -> None: ...
@@ -138,14 +154,22 @@ class DepthBackground:
         self._check(frame)
         return self.depth - frame.depth
 
-    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
-        if height is None:
-            height = self.height(frame)
-        else:
-            self._check(frame)
+    def foreground(
+        self,
+        frame: RGBDFrame,
+        height: npt.NDArray[np.float32] | None = None,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> Mask:
+        self._check(frame)
+        win = window_slices(window, self.depth.shape)
+        near = self.depth[win] - frame.depth[win] if height is None else height[win]
         with np.errstate(invalid="ignore"):
-            mask = height > self.threshold  # NaN compares False
-        return _clean(mask, self.params, np.isnan(frame.depth))
+            inside = near > self.threshold[win]  # NaN compares False
+        if window is None:
+            return _clean(inside, self.params, np.isnan(frame.depth))
+        mask = np.zeros(self.depth.shape, dtype=bool)
+        mask[win] = _clean(inside, self.params, np.isnan(frame.depth[win]))
+        return mask
 
     def _check(self, frame: RGBDFrame) -> None:
         if frame.depth.shape != self.depth.shape:
@@ -171,11 +195,22 @@ class RgbGmmBackground:
             for f in frames:
                 self._gmm.apply(f.rgb, learningRate=-1)
 
-    def foreground(self, frame: RGBDFrame, height: npt.NDArray[np.float32] | None = None) -> Mask:
+    def foreground(
+        self,
+        frame: RGBDFrame,
+        height: npt.NDArray[np.float32] | None = None,
+        window: tuple[int, int, int, int] | None = None,
+    ) -> Mask:
         if frame.depth.shape != self.depth.shape:
             raise BackgroundError(f"frame is {frame.depth.shape}, background is {self.depth.shape}")
         labels = self._gmm.apply(frame.rgb, learningRate=0)
-        return _clean(np.asarray(labels) == 255, self.params)  # 127 marks shadows
+        mask = _clean(np.asarray(labels) == 255, self.params)  # 127 marks shadows
+        if window is None:
+            return mask
+        inside = np.zeros_like(mask)
+        win = window_slices(window, mask.shape)
+        inside[win] = mask[win]  # the model sees the whole frame; only the window is kept
+        return inside
 
 
 def make_background(frames: Sequence[RGBDFrame], params: BackgroundParams) -> BackgroundModel:

@@ -18,7 +18,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, get_args
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 from pydantic import Field
@@ -26,7 +25,7 @@ from pydantic import Field
 from core import BinParams, RGBDFrame
 from core.gripper import HandModel
 from core.params import StrictParams
-from perception.background import BackgroundError, BackgroundModel, BackgroundParams
+from perception.background import BackgroundError, BackgroundModel, BackgroundParams, window_slices
 from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
 from perception.gripper import GraspParams, GripperGeometry
 from perception.hand_fit import BinBounds, HandFit
@@ -146,21 +145,26 @@ def object_regions(
         BackgroundError: The frame's size is not the background's.
     """
     depth = frame.depth  # float32, NaN where invalid (the RGBDFrame contract; drivers convert)
-    none = np.zeros(depth.shape, np.int32)
     if depth.shape != background.depth.shape:
         raise BackgroundError(f"frame is {depth.shape}, background is {background.depth.shape}")
-    height = background.depth - depth  # (H, W) [m], NaN where either is unknown
-    mask = background.foreground(frame, height)
+    # Objects lie in the region of interest: the per-pixel work stays in its bounding box (the
+    # pick bin is under a third of the frame), padded by a pixel for the 3x3 speckle count.
+    window = _padded_box(roi, depth.shape) if roi is not None else None
+    win = window_slices(window, depth.shape)
+    height = np.full(depth.shape, np.nan, np.float32)  # (H, W) [m], NaN where either is unknown
+    np.subtract(background.depth[win], depth[win], out=height[win])
+    mask = background.foreground(frame, height, window)
     if roi is not None:
-        mask &= roi
-    fraction = cv2.countNonZero(mask.view(np.uint8)) / mask.size
+        mask[win] &= roi[win]
+    fraction = np.count_nonzero(mask[win]) / mask.size
     if fraction > MAX_FOREGROUND_FRACTION:
         reason = f"foreground covers {100 * fraction:.0f}% of the frame (camera blocked or background stale)"
-        return [], none, reason
+        return [], np.zeros(depth.shape, np.int32), reason
     if lap is not None:
         lap("background")
     seg = params.segmentation
-    box = foreground_box(mask)
+    inner = foreground_box(mask[win])
+    box = None if inner is None else (inner[0] + win[1].start, inner[1] + win[0].start, *inner[2:])
     cut = edge_cut(mask, depth, frame.rgb, seg, box)
     regions, labels = find_regions(
         mask, height, depth, params.background.min_region_px, cut, seg.regrow_px, box
@@ -170,6 +174,16 @@ def object_regions(
     if not regions:
         return [], labels, "no object regions" if np.isfinite(depth).any() else "no valid depth in the frame"
     return regions, labels, ""
+
+
+def _padded_box(roi: npt.NDArray[np.bool_], shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """``roi``'s bounding box (x, y, w, h) [px] grown by a pixel each way, within ``shape``."""
+    box = foreground_box(roi)
+    if box is None:
+        return (0, 0, 0, 0)
+    x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
+    x1, y1 = min(box[0] + box[2] + 1, shape[1]), min(box[1] + box[3] + 1, shape[0])
+    return (x0, y0, x1 - x0, y1 - y0)
 
 
 def _near_failed(pose: GraspPose, avoid: Sequence[GraspPose], radius: float, angle_rad: float) -> bool:

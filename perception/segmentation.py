@@ -67,6 +67,8 @@ Box = tuple[int, int, int, int]  # (x, y, w, h) [px]
 
 def foreground_box(mask: Mask) -> Box | None:
     """Bounding box of ``mask``'s pixels; None when it has none."""
+    if not mask.size:
+        return None
     x, y, w, h = cv2.boundingRect(np.ascontiguousarray(mask).view(np.uint8))
     return None if w == 0 else (x, y, w, h)
 
