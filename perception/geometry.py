@@ -49,6 +49,16 @@ def project(points_camera: FloatArray, K: CameraIntrinsics) -> FloatArray:
     return np.stack([K.fx * xy_d[..., 0] + K.cx, K.fy * xy_d[..., 1] + K.cy], axis=-1)
 
 
+def project_uv(points_camera: FloatArray, K: CameraIntrinsics) -> tuple[FloatArray, FloatArray]:
+    """:func:`project` as separate u and v arrays (...) [px]: the same arithmetic without
+    stacking them (the hand check projects a few thousand points per call, several calls a frame)."""
+    if K.is_distorted:
+        uv = project(points_camera, K)
+        return uv[..., 0], uv[..., 1]
+    z = points_camera[..., 2]
+    return K.fx * (points_camera[..., 0] / z) + K.cx, K.fy * (points_camera[..., 1] / z) + K.cy
+
+
 def deproject(uv: FloatArray, depth: FloatArray | float, K: CameraIntrinsics) -> FloatArray:
     """Pixel coordinates (..., 2) [px] and z-depth (...) [m] to camera-frame points (..., 3) [m]."""
     uv = np.asarray(uv, dtype=float)

@@ -28,7 +28,7 @@ import numpy.typing as npt
 
 from core import BinParams, CameraIntrinsics
 from core.gripper import TIP_BELOW_TCP_M, HandModel
-from perception.geometry import project
+from perception.geometry import project_uv
 from perception.gripper import GraspParams
 from perception.lines import pixel_indices, read_pixels
 
@@ -83,6 +83,10 @@ class HandFit:
         # Pushes (a few poses each) sample the palm every DENSE_PALM_SPACING_M or closer.
         cells = np.ceil(np.array(g.palm_size_m[:2]) / DENSE_PALM_SPACING_M).astype(int) + 1
         self._dense_palm_points = self._palm_grid(int(cells[0]), int(cells[1]))
+        # TCP-frame heights of the finger samples of the depth check (FINGER_LEVELS).
+        self._finger_heights = tuple(
+            self._finger_top + f * (TIP_BELOW_TCP_M - self._finger_top) for f in FINGER_LEVELS
+        )
 
     def _palm_grid(self, nx: int, ny: int) -> FloatArray:
         """(3 nx ny, 3) TCP-frame points on the palm's underside, ``nx`` x ``ny`` across it
@@ -182,23 +186,30 @@ class HandFit:
 
     def _finger_corners(self, opening: FloatArray, heights: tuple[float, ...]) -> FloatArray:
         """(N, 8 x len(heights), 3) both fingers' four corners at each TCP-frame height [m]."""
-        n, k = len(opening), len(FINGER_SIDE)
-        out = np.empty((n, k * len(heights), 3))
+        out = np.empty((len(opening), len(FINGER_SIDE) * len(heights), 3))
+        self._write_finger_corners(out, opening, heights)
+        return out
+
+    def _write_finger_corners(self, out: FloatArray, opening: FloatArray, heights: tuple[float, ...]) -> None:
+        """:meth:`_finger_corners` written into ``out`` (N, 8 x len(heights), 3)."""
+        k = len(FINGER_SIDE)
         x = FINGER_SIDE * self._half_open(opening)[:, None] + FINGER_SIDE * FINGER_FACE * self._finger_x
         for i, z in enumerate(heights):
             out[:, i * k : (i + 1) * k, 0] = x
             out[:, i * k : (i + 1) * k, 1] = FINGER_ACROSS * self._finger_y / 2
             out[:, i * k : (i + 1) * k, 2] = z
-        return out
 
     def _depth_points(self, opening: FloatArray, dense: bool = False) -> FloatArray:
         """(N, 43, 3) TCP-frame samples: the palm's underside along the sweep (27; ``dense``: every
         ``DENSE_PALM_SPACING_M`` or closer), the fingers' corners at their upper ends and halfway
-        down (16; a tilted finger leans over what the fingertips' footprint does not cover)."""
-        heights = tuple(self._finger_top + f * (TIP_BELOW_TCP_M - self._finger_top) for f in FINGER_LEVELS)
+        down (16; a tilted finger leans over what the fingertips' footprint does not cover).
+        Written into one array (no broadcast palm and concatenation)."""
         points = self._dense_palm_points if dense else self._palm_points
-        palm = np.broadcast_to(points, (len(opening), *points.shape))
-        return np.concatenate([palm, self._finger_corners(opening, heights)], axis=1)
+        p = len(points)
+        out = np.empty((len(opening), p + len(FINGER_SIDE) * len(self._finger_heights), 3))
+        out[:, :p] = points
+        self._write_finger_corners(out[:, p:], opening, self._finger_heights)
+        return out
 
     def surface_gap(
         self,
@@ -220,8 +231,8 @@ class HandFit:
         R = np.matmul(T_camera_world[:3, :3], T[:, :3, :3])
         t = T[:, :3, 3] @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
         cam = np.matmul(self._depth_points(opening, dense), R.transpose(0, 2, 1)) + t[:, None, :]
-        uv = project(cam, K)
-        index, inside = pixel_indices(depth.shape, uv[..., 0], uv[..., 1])
+        u, v = project_uv(cam, K)
+        index, inside = pixel_indices(depth.shape, u, v)
         surface = read_pixels(depth, index, inside, np.nan)
         if static is not None:
             empty = read_pixels(static, index, inside, np.nan)
