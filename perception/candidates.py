@@ -18,7 +18,7 @@ from pydantic import Field
 from core.params import StrictParams
 from perception.generators import FrameLines, com_rotation_lines, pca_lines, skeleton_lines
 from perception.gripper import GripperGeometry
-from perception.lines import LineBatch, grasps_from_lines, normal_field
+from perception.lines import LineBatch, NormalField, grasps_from_lines, normal_field
 from perception.mip import mip_grasps
 from perception.types import GraspRect, Region
 
@@ -81,12 +81,30 @@ def second_pass(params: CandidateParams) -> CandidateParams:
     )
 
 
+def regions_window(regions: list[Region]) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) [px]: the bounding box of ``regions``' boxes (``x1``, ``y1`` exclusive)."""
+    return (
+        min(r.bbox[0] for r in regions),
+        min(r.bbox[1] for r in regions),
+        max(r.bbox[0] + r.bbox[2] for r in regions),
+        max(r.bbox[1] + r.bbox[3] for r in regions),
+    )
+
+
+def frame_normals(
+    regions: list[Region], labels: npt.NDArray[np.int32], params: CandidateParams
+) -> NormalField:
+    """The contact normals around every region of a frame, blurred once for both passes."""
+    return normal_field(labels, regions_window(regions), params.antipodal_sigma_px)
+
+
 def frame_candidates(
     regions: list[Region],
     labels: npt.NDArray[np.int32],
     gripper: GripperGeometry,
     fx: float,
     params: CandidateParams,
+    normals: NormalField | None = None,
 ) -> list[GraspRect]:
     """Every configured generator's candidates for every region of a frame.
 
@@ -103,7 +121,7 @@ def frame_candidates(
             if params.rectangle_shortcut and rectangular:
                 continue  # seed 000: the special case's grasp is used directly
         with_lines.append(region)
-    out.extend(line_candidates(with_lines, labels, gripper, fx, params, regions))
+    out.extend(line_candidates(with_lines, labels, gripper, fx, params, regions, normals))
     return out
 
 
@@ -114,10 +132,12 @@ def line_candidates(
     fx: float,
     params: CandidateParams,
     frame_regions: list[Region],
+    normals: NormalField | None = None,
 ) -> list[GraspRect]:
     """The configured line generators' checked grasps for ``regions``.
 
     ``labels`` and ``frame_regions`` are the whole frame's: every neighbour's top counts.
+    ``normals`` covers ``regions`` (:func:`frame_normals`); blurred here when not given.
     """
     parts = [
         (LINE_GENERATORS[name](regions, params), source)
@@ -141,15 +161,8 @@ def line_candidates(
         finger_width=gripper.finger_width_m * px_per_line,
         finger_thickness=gripper.finger_thickness_m * px_per_line,
     )
-    xs = [r.bbox[0] for r in regions]
-    ys = [r.bbox[1] for r in regions]
-    window = (
-        min(xs),
-        min(ys),
-        max(r.bbox[0] + r.bbox[2] for r in regions),
-        max(r.bbox[1] + r.bbox[3] for r in regions),
-    )
-    normals = normal_field(labels, window, params.antipodal_sigma_px)
+    if normals is None:
+        normals = normal_field(labels, regions_window(regions), params.antipodal_sigma_px)
     top_depth = np.full(max(r.label for r in frame_regions) + 1, np.inf)  # by label; 0 stays +inf
     top_depth[[r.label for r in frame_regions]] = [r.top_depth for r in frame_regions]
     return grasps_from_lines(

@@ -26,7 +26,13 @@ from core import BinParams, RGBDFrame
 from core.gripper import HandModel
 from core.params import StrictParams
 from perception.background import BackgroundError, BackgroundModel, BackgroundParams, window_slices
-from perception.candidates import CandidateParams, frame_candidates, line_candidates, second_pass
+from perception.candidates import (
+    CandidateParams,
+    frame_candidates,
+    frame_normals,
+    line_candidates,
+    second_pass,
+)
 from perception.gripper import GraspParams, GripperGeometry
 from perception.hand_fit import BinBounds, HandFit
 from perception.push import PushParams
@@ -252,8 +258,10 @@ class GraspDetector:
         gripper, candidates = self.gripper, self.params.candidates
         learned = self.rect_detector is not None  # its rectangles carry the network's scores
         off: list[Rejected] = []
+        normals = None
         if self.rect_detector is None:
-            rects = frame_candidates(regions, labels, gripper, fx, candidates)
+            normals = frame_normals(regions, labels, candidates)  # both passes read it
+            rects = frame_candidates(regions, labels, gripper, fx, candidates, normals)
         else:
             rects, off = self._learned(frame, regions, labels)
         lap("candidates")
@@ -272,7 +280,7 @@ class GraspDetector:
         hard = sorted((r for r in regions if r.label not in held), key=lambda r: -r.height)
         hard = hard[: candidates.second_pass_regions]
         if hard and candidates.second_pass_density > 1.0 and not learned:
-            more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions)
+            more = line_candidates(hard, labels, gripper, fx, second_pass(candidates), regions, normals)
             ok, no = validate(more, by_label, frame, gripper, self.fit, min_valid, static)
             valid, rejected = valid + ok, rejected + no
             rects = rects + more
