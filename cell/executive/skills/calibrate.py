@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 from cell.camera_view import CameraView, pick_bin_roi
 from cell.events import Calibrated
 from cell.executive.context import SkillContext
@@ -26,9 +28,17 @@ class Calibrate(Skill):
             frame, problem = await rig.capture()  # after health.max_bad_frames in a row)
             if problem is None:
                 frames.append(frame)
-        background = make_background(frames, rig.perception.background)
-        detector = GraspDetector(rig.perception, background, rig.hand, rig.layout.pick_bin)
-        detector.roi = roi = pick_bin_roi(rig.layout, frames[0]) if rig.roi is None else rig.roi
-        rig.calibration = Calibration(background, detector, CameraView.of(rig.layout, frames[0], roi))
+            await asyncio.sleep(0)  # commands (an e-stop) are served between frames
+        roi = pick_bin_roi(rig.layout, frames[0]) if rig.roi is None else rig.roi
+
+        def build() -> Calibration:
+            background = make_background(frames, rig.perception.background)
+            detector = GraspDetector(rig.perception, background, rig.hand, rig.layout.pick_bin)
+            detector.roi = roi
+            return Calibration(background, detector, CameraView.of(rig.layout, frames[0], roi))
+
+        # On a worker thread (a background model and a detector, a scorer's weights loaded: tenths
+        # of a second), so the event loop serves an e-stop meanwhile.
+        rig.calibration = await asyncio.to_thread(build)
         rig.events.emit(Calibrated(len(frames), rig.now()))
         return Outcome.CALIBRATED

@@ -31,16 +31,17 @@ DONE: dict[Phase, Outcome] = {
 TRANSFER_STEPS = (StepName.TRANSFER, StepName.TRANSFER_OUT)
 
 
-async def run_recorded(ctx: SkillContext, step: Step) -> StepRun:
+async def run_recorded(ctx: SkillContext, step: Step, phase: str | None = None) -> StepRun:
     """Run one step of the attempt's plan and add its time to the attempt's record (per step,
-    and to the motion time for a trajectory).
+    under ``phase`` where given, and to the motion time for a trajectory).
 
     Raises:
         DriverError: A device failed, or the motion did not complete.
     """
     rig, record = ctx.rig, ctx.scene.current_attempt().record
     run = await run_step(step, rig.arm, rig.gripper, rig.params.grip_force_n, rig.now, rig.events)
-    record.phases[step.name] = round(record.phases.get(step.name, 0.0) + run.duration_s, 4)
+    key = phase or step.name
+    record.phases[key] = round(record.phases.get(key, 0.0) + run.duration_s, 4)
     if step.trajectory is not None:
         record.motion_s += run.duration_s
     if run.outcome is not ExecutionOutcome.COMPLETED:

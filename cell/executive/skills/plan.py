@@ -11,6 +11,13 @@ rejection with its reason in the attempt's rejection counts (``planner_<kind>``)
 be planned the first refusal is the attempt's failure (else ``no_feasible_grasp``). A refused grasp
 was never tried on the object, so it does not enter the failure memory. Planning time is charged
 to the clock.
+
+Where every grasp is refused from where the arm stands and that is not observe (its last retreat
+was skipped: it stands at a release over the place bin, or at the camera view's edge), the arm
+moves to observe, if that move is clear, and the grasps are planned once more from there before a
+push is considered: a joint move from a low release can sweep a finger through the place bin's
+wall where the same grasp plans from observe. The move is the attempt's ``to_observe`` phase; the
+failure, where nothing plans from there either, is the first refusal from observe.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from cell.executive.context import Attempt, Perceived, SkillContext, Target
 from cell.executive.memory import FailureMemory
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
+from cell.executive.skills.execute import run_recorded
 from cell.executive.skills.ladder import Rung
 from cell.executive.steps import joint_move_to
 from cell.executive.table import Outcome
@@ -34,6 +42,8 @@ from perception.geometry import region_place
 from perception.report import grasp_json
 from perception.types import GraspPose
 
+OBSERVE_RAD = 1e-3  # the arm stands at observe when every joint is this close to it
+TO_OBSERVE_PHASE = "to_observe"  # the record's phase of a move to observe to plan again
 PLANNER_REJECTION = "planner_"  # rejection counts of grasps the planner refused, by failure kind
 
 
@@ -54,16 +64,38 @@ class PlanPick(Skill):
         lead = next((i for i, (_, r) in enumerate(rungs) if not r.grasping), len(rungs))
         return rungs[:lead] if grasping else [(n, r) for n, r in rungs[lead:] if not r.grasping]
 
-    async def first_action(self, ctx: SkillContext, attempt: Attempt, targets: list[Target]) -> Outcome:
-        """Grasping rungs on every object first, then the others; the first that plans wins."""
-        for grasping in (True, False):
-            for target in targets:
-                for name, rung in self.rungs_of(target, grasping):
-                    attempt.target = target
-                    outcome = await rung.run(ctx)
-                    if outcome is not Outcome.FAILED:
-                        attempt.record.rung = name
-                        return outcome
+    async def first_action(
+        self, ctx: SkillContext, attempt: Attempt, targets: list[Target]
+    ) -> tuple[Outcome, int]:
+        """Grasping rungs on every object first, then the others; the first that plans wins.
+
+        Where the planner refused every grasp from where the arm stands, away from observe, the
+        arm moves to observe (:func:`to_observe_to_plan_again`) and the grasps are planned once
+        more from there before any other rung. Returns the outcome and how many of the attempt's
+        refusals came before that move (all of them where the arm did not move).
+        """
+        outcome = await self.pass_of(ctx, attempt, targets, grasping=True)
+        moved_at = len(attempt.refusals)
+        if outcome is Outcome.FAILED and attempt.refusals and await to_observe_to_plan_again(ctx):
+            attempt.grasps_tried = 0  # a new start: the grasp budget is the start's
+            outcome = await self.pass_of(ctx, attempt, targets, grasping=True)
+        else:
+            moved_at = 0
+        if outcome is Outcome.FAILED:
+            outcome = await self.pass_of(ctx, attempt, targets, grasping=False)
+        return outcome, moved_at
+
+    async def pass_of(
+        self, ctx: SkillContext, attempt: Attempt, targets: list[Target], grasping: bool
+    ) -> Outcome:
+        """The grasping rungs (or the others) on every object in turn; the first that plans wins."""
+        for target in targets:
+            for name, rung in self.rungs_of(target, grasping):
+                attempt.target = target
+                outcome = await rung.run(ctx)
+                if outcome is not Outcome.FAILED:
+                    attempt.record.rung = name
+                    return outcome
         return Outcome.FAILED
 
     async def run(self, ctx: SkillContext) -> Outcome:
@@ -74,7 +106,9 @@ class PlanPick(Skill):
         attempt = ctx.begin_attempt(perceived)
         record, detection = attempt.record, perceived.detection
         try:
-            outcome = await self.first_action(ctx, attempt, targets_of(rig, perceived, scene.memory))
+            outcome, moved_at = await self.first_action(
+                ctx, attempt, targets_of(rig, perceived, scene.memory)
+            )
         finally:
             scene.drop_lookahead()  # planned (or not at all): the lookahead's other plans are not needed
         for kind, _ in attempt.refusals:
@@ -82,8 +116,8 @@ class PlanPick(Skill):
             record.rejected[key] = record.rejected.get(key, 0) + 1
         if outcome is Outcome.FAILED:
             attempt.target = None
-            if attempt.refusals:
-                record.failure, record.detail = attempt.refusals[0]
+            if attempt.refusals:  # the first refusal from where the arm stands now
+                record.failure, record.detail = attempt.refusals[min(moved_at, len(attempt.refusals) - 1)]
             else:
                 nan = record.rejected.get("nan_depth", 0)
                 only_nan = nan > 0 and nan == sum(record.rejected.values())
@@ -137,6 +171,32 @@ def targets_of(rig: Rig, perceived: Perceived, memory: FailureMemory) -> list[Ta
     # Objects with fewer remembered failures first (stable: the ranking's order within a count):
     # a failed object waits while others can be picked, and the scene may free it meanwhile.
     return sorted(targets, key=lambda t: len(t.failures))
+
+
+async def to_observe_to_plan_again(ctx: SkillContext) -> bool:
+    """Move to observe where the planner refused every action from where the arm stands and the
+    arm is elsewhere (its last retreat was skipped or cut short: it stands at a release, or at the
+    camera view's edge); True once there, False where it is there already or that move is not
+    clear of the cell.
+
+    A joint move from a low release over the place bin to a pre-grasp can sweep a finger through
+    the place bin's wall; from observe the same grasps plan. The frame needs no retaking: the arm
+    was out of the camera's view when it was taken and still is.
+
+    Raises:
+        DriverError: The move did not complete.
+    """
+    rig = ctx.rig
+    q = (await rig.arm.joint_state()).position
+    observe = np.array(rig.kin.spec.observe)
+    if float(np.abs(q - observe).max()) < OBSERVE_RAD:
+        return False
+    width = await rig.gripper.width()
+    move = checked_rest_move(rig, q, observe, rig.kin.spec.gripper.max_width_m if width is None else width)
+    if move is None:
+        return False
+    await run_recorded(ctx, Step(StepName.RETREAT, move), TO_OBSERVE_PHASE)
+    return True
 
 
 def retreat_to_view_edge(rig: Rig, steps: list[Step]) -> list[Step] | None:

@@ -403,3 +403,53 @@ def test_pushes_that_leave_nothing_to_grasp_count_toward_the_stop_rule_after_max
     assert [a["push"]["in_a_row"] for a in pushes] == list(range(1, len(pushes) + 1))
     frames = attempts[len(pushes) :]  # the frames with no action after the scene's bound
     assert [a["failure"] for a in frames] == ["no_feasible_grasp"] * len(frames)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_grasps_refused_from_where_the_arm_stands_are_planned_again_from_observe(
+    tmp_path: Path, robot: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The arm stands away from observe (as at a release whose retreat was skipped) and the planner
+    refuses every grasp from there (a stand-in for a pre-grasp move that sweeps a finger through
+    the place bin's wall): the arm moves to observe, checked, and the same frame's grasps are
+    planned again from there, before a push and without a failure."""
+    from cell.executive.skills import ladder
+    from core import FailureKind
+
+    cell = make_cell(tmp_path, robot)
+    observe = np.array(cell.arm.spec.observe)
+    real_plan_first = ladder.plan_first
+
+    async def refused_away_from_observe(rig, grasps, perceived=None, lookahead=None):  # type: ignore[no-untyped-def]
+        q = (await rig.arm.joint_state()).position
+        if np.abs(q - observe).max() > 1e-3:
+            return None, None, [(FailureKind.PLAN_COLLISION, "refused from here") for _ in grasps]
+        return await real_plan_first(rig, grasps, perceived, lookahead)
+
+    monkeypatch.setattr(ladder, "plan_first", refused_away_from_observe)
+    away = observe + np.array([0.25, *[0.0] * (len(observe) - 1)])
+
+    async def run() -> Ending:
+        await cell.start()
+        await cell.controller.calibrate()
+        cell.arm.q = away.copy()
+        cell.bin.boxes = [THREE_BOXES[0]]
+        return await cell.controller.run_scene(0)
+
+    assert asyncio.run(run()) is Ending.CLEARED
+    first = cell.records("attempt")[0]
+    assert (first["action"], first["success"]) == ("grasp", True)
+    assert first["rejected"]["planner_plan_collision"] >= 1  # the refusals from where it stood count
+    assert first["phases"]["to_observe"] > 0  # the move to observe is the attempt's
+    to_observe = cell.arm.executed[0]
+    assert np.abs(to_observe.positions[0] - away).max() < 1e-9
+    assert np.abs(to_observe.positions[-1] - observe).max() < 1e-9
+
+
+def test_grasps_refused_at_observe_fail_the_attempt_without_a_move(tmp_path: Path) -> None:
+    """At observe already there is nowhere better to plan from: the refusal is the failure."""
+    config = sim_config("ur5")
+    unreachable = config.motion.model_copy(update={"pregrasp_height_m": 3.0})
+    cell = make_cell(tmp_path, "ur5", config=dataclasses.replace(config, motion=unreachable))
+    assert clear(cell) is Ending.GAVE_UP
+    assert cell.arm.executed == []
