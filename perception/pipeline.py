@@ -183,10 +183,11 @@ def object_regions(
 
 
 def _padded_box(roi: npt.NDArray[np.bool_], shape: tuple[int, ...]) -> tuple[int, int, int, int]:
-    """``roi``'s bounding box (x, y, w, h) [px] grown by a pixel each way, within ``shape``."""
+    """``roi``'s bounding box (x, y, w, h) [px] grown by a pixel each way, within ``shape`` (the
+    whole frame where ``roi`` is empty: nothing in it is foreground, as without a window)."""
     box = foreground_box(roi)
     if box is None:
-        return (0, 0, 0, 0)
+        return (0, 0, shape[1], shape[0])
     x0, y0 = max(box[0] - 1, 0), max(box[1] - 1, 0)
     x1, y1 = min(box[0] + box[2] + 1, shape[1]), min(box[1] + box[3] + 1, shape[0])
     return (x0, y0, x1 - x0, y1 - y0)

@@ -37,6 +37,7 @@ log = logging.getLogger(__name__)
 
 # Release height above the place bin's floor [m] (the plan adds its place height above this).
 PLACE_ABOVE_FLOOR_M = 0.04
+AT_OBSERVE_RAD = 1e-3  # the arm stands at observe when every joint is this close to it [rad]
 
 
 def place_position(layout: CellLayout) -> FloatArray:
@@ -178,6 +179,13 @@ class Rig:
             return exc
         return None
 
+    def at_observe(self, q: FloatArray) -> bool:
+        """Whether joints ``q`` [rad] stand at the observe pose (every joint within
+        ``AT_OBSERVE_RAD``)."""
+        return (
+            float(np.abs(np.asarray(q, dtype=float) - np.array(self.kin.spec.observe)).max()) < AT_OBSERVE_RAD
+        )
+
     async def move_to_observe(self, halted: Callable[[], bool] | None = None) -> None:
         """Joint move to the observe pose (out of the camera's view); nothing if already there,
         or if ``halted()`` says a stop came while the joints were read.
@@ -187,7 +195,7 @@ class Rig:
         """
         q = (await self.arm.joint_state()).position
         observe = np.array(self.kin.spec.observe)
-        if np.abs(q - observe).max() < 1e-3 or (halted is not None and halted()):
+        if self.at_observe(q) or (halted is not None and halted()):
             return
         move = joint_move_to(self.kin, self.motion, q, observe, "to_observe")
         self.events.emit(ArmMoving("to_observe", move, self.now()))

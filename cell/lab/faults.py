@@ -158,7 +158,8 @@ class FaultyArm(_Wrapping, Arm):
         t0 = self.clock()
         try:
             # 1e-9 s under after_s: a boundary that falls on a step is met whatever the clock's
-            # last bits (it carries measured compute times), so the fault strikes on that step.
+            # last bits (it carries measured compute times), so the fault strikes at the same turn
+            # of the sim arm's stepping (it yields every few steps) in every run.
             while not motion.done() and self.clock() - t0 < fault.after_s - 1e-9:
                 await asyncio.sleep(0)  # the sim arm yields as it steps
         except asyncio.CancelledError:

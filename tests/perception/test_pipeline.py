@@ -199,3 +199,21 @@ def test_a_scored_grasp_differs_from_its_grasp_in_the_score_alone() -> None:
     assert [f.name for f in dataclasses.fields(GraspRect)] == [
         "center", "angle", "opening", "finger_width", "source", "region", "score"
     ]  # fmt: skip
+
+
+def test_a_region_of_interest_with_no_pixel_shows_no_object_and_one_window_shows_what_the_frame_does() -> (
+    None
+):
+    """Background subtraction runs in the region of interest's box only: an empty region of
+    interest is no object (not an error), and a box around the objects finds what the whole frame
+    finds."""
+    depth = with_shape(floor(), rect_mask((320.0, 240.0), (50.0, 70.0), 0.0), 0.04)
+    detector = GraspDetector(PerceptionParams(scorer="heuristic"), DepthBackground([frame(floor())]), HAND)
+    whole = detector.detect(frame(depth))
+    detector.roi = np.zeros(depth.shape, dtype=bool)
+    nothing = detector.detect(frame(depth))
+    assert (nothing.regions, nothing.grasps, nothing.reason) == ([], [], "no object regions")
+    detector.roi[120:360, 200:440] = True
+    boxed = detector.detect(frame(depth))
+    assert [r.bbox for r in boxed.regions] == [r.bbox for r in whole.regions] and whole.regions
+    assert [g.position.tolist() for g in boxed.grasps] == [g.position.tolist() for g in whole.grasps]

@@ -42,7 +42,6 @@ from perception.geometry import region_place
 from perception.report import grasp_json
 from perception.types import GraspPose
 
-OBSERVE_RAD = 1e-3  # the arm stands at observe when every joint is this close to it
 TO_OBSERVE_PHASE = "to_observe"  # the record's phase of a move to observe to plan again
 PLANNER_REJECTION = "planner_"  # rejection counts of grasps the planner refused, by failure kind
 
@@ -72,7 +71,8 @@ class PlanPick(Skill):
         Where the planner refused every grasp from where the arm stands, away from observe, the
         arm moves to observe (:func:`to_observe_to_plan_again`) and the grasps are planned once
         more from there before any other rung. Returns the outcome and how many of the attempt's
-        refusals came before that move (all of them where the arm did not move).
+        refusals came before that move (0 where the arm did not move: every refusal is from where
+        it stands).
         """
         outcome = await self.pass_of(ctx, attempt, targets, grasping=True)
         moved_at = len(attempt.refusals)
@@ -174,7 +174,7 @@ def targets_of(rig: Rig, perceived: Perceived, memory: FailureMemory) -> list[Ta
 
 
 async def to_observe_to_plan_again(ctx: SkillContext) -> bool:
-    """Move to observe where the planner refused every action from where the arm stands and the
+    """Move to observe where the planner refused every grasp from where the arm stands and the
     arm is elsewhere (its last retreat was skipped or cut short: it stands at a release, or at the
     camera view's edge); True once there, False where it is there already or that move is not
     clear of the cell.
@@ -188,11 +188,9 @@ async def to_observe_to_plan_again(ctx: SkillContext) -> bool:
     """
     rig = ctx.rig
     q = (await rig.arm.joint_state()).position
-    observe = np.array(rig.kin.spec.observe)
-    if float(np.abs(q - observe).max()) < OBSERVE_RAD:
+    if rig.at_observe(q):
         return False
-    width = await rig.gripper.width()
-    move = checked_rest_move(rig, q, observe, rig.kin.spec.gripper.max_width_m if width is None else width)
+    move = checked_rest_move(rig, q, np.array(rig.kin.spec.observe), await rig.gripper.width())
     if move is None:
         return False
     await run_recorded(ctx, Step(StepName.RETREAT, move), TO_OBSERVE_PHASE)

@@ -2,9 +2,10 @@
 
 ``controller.recovery`` maps a failure kind to skill names, run in order
 (``empty_grasp: [open_gripper, retract, return_to_observe]``); a kind without an entry needs
-nothing (the arm is already at observe after a planning failure). The skills below are the
-built-in ones; :mod:`cell.executive.registry` resolves names, including a user's own
-``module:Class``.
+nothing (a planning failure moved nothing: the next attempt plans from where the arm stands,
+and from observe where every grasp is refused there, :mod:`cell.executive.skills.plan`). The
+skills below are the built-in ones; :mod:`cell.executive.registry` resolves names, including a
+user's own ``module:Class``.
 """
 
 from __future__ import annotations
