@@ -12,12 +12,13 @@ be planned the first refusal is the attempt's failure (else ``no_feasible_grasp`
 was never tried on the object, so it does not enter the failure memory. Planning time is charged
 to the clock.
 
-Where every grasp is refused from where the arm stands and that is not observe (its last retreat
-was skipped: it stands at a release over the place bin, or at the camera view's edge), the arm
-moves to observe, if that move is clear, and the grasps are planned once more from there before a
-push is considered: a joint move from a low release can sweep a finger through the place bin's
-wall where the same grasp plans from observe. The move is the attempt's ``to_observe`` phase; the
-failure, where nothing plans from there either, is the first refusal from observe.
+Where every grasp (or then every push) is refused from where the arm stands and that is not
+observe (its last retreat was skipped: it stands at a release over the place bin, or at the
+camera view's edge), the arm moves to observe, if that move is clear, and the same actions are
+planned once more from there before the next kind is considered: a joint move from a low release
+can sweep a finger through the place bin's wall where the same action plans from observe. The
+move is the attempt's ``to_observe`` phase; the failure, where nothing plans from there either,
+is the first refusal from observe.
 """
 
 from __future__ import annotations
@@ -68,22 +69,25 @@ class PlanPick(Skill):
     ) -> tuple[Outcome, int]:
         """Grasping rungs on every object first, then the others; the first that plans wins.
 
-        Where the planner refused every grasp from where the arm stands, away from observe, the
-        arm moves to observe (:func:`to_observe_to_plan_again`) and the grasps are planned once
-        more from there before any other rung. Returns the outcome and how many of the attempt's
-        refusals came before that move (0 where the arm did not move: every refusal is from where
-        it stands).
+        Where the planner refused every action of a pass (the grasps, or then the pushes) from
+        where the arm stands, away from observe, the arm moves to observe
+        (:func:`to_observe_to_plan_again`) and that pass is planned once more from there before
+        the next. Returns the outcome and how many of the attempt's refusals came before that move
+        (0 where the arm did not move: every refusal is from where it stands).
         """
-        outcome = await self.pass_of(ctx, attempt, targets, grasping=True)
-        moved_at = len(attempt.refusals)
-        if outcome is Outcome.FAILED and attempt.refusals and await to_observe_to_plan_again(ctx):
-            attempt.grasps_tried = 0  # a new start: the grasp budget is the start's
-            outcome = await self.pass_of(ctx, attempt, targets, grasping=True)
-        else:
-            moved_at = 0
-        if outcome is Outcome.FAILED:
-            outcome = await self.pass_of(ctx, attempt, targets, grasping=False)
-        return outcome, moved_at
+        moved_at: int | None = None
+        outcome = Outcome.FAILED
+        for grasping in (True, False):
+            refused = len(attempt.refusals)
+            outcome = await self.pass_of(ctx, attempt, targets, grasping)
+            if outcome is not Outcome.FAILED:
+                break
+            if moved_at is None and len(attempt.refusals) > refused and await to_observe_to_plan_again(ctx):
+                moved_at, attempt.grasps_tried = len(attempt.refusals), 0  # a new start, a new budget
+                outcome = await self.pass_of(ctx, attempt, targets, grasping)
+                if outcome is not Outcome.FAILED:
+                    break
+        return outcome, moved_at or 0
 
     async def pass_of(
         self, ctx: SkillContext, attempt: Attempt, targets: list[Target], grasping: bool
@@ -174,10 +178,10 @@ def targets_of(rig: Rig, perceived: Perceived, memory: FailureMemory) -> list[Ta
 
 
 async def to_observe_to_plan_again(ctx: SkillContext) -> bool:
-    """Move to observe where the planner refused every grasp from where the arm stands and the
-    arm is elsewhere (its last retreat was skipped or cut short: it stands at a release, or at the
-    camera view's edge); True once there, False where it is there already or that move is not
-    clear of the cell.
+    """Move to observe where the planner refused every action of a kind (every grasp, every push)
+    from where the arm stands and the arm is elsewhere (its last retreat was skipped or cut short:
+    it stands at a release, or at the camera view's edge); True once there, False where it is
+    there already or that move is not clear of the cell.
 
     A joint move from a low release over the place bin to a pre-grasp can sweep a finger through
     the place bin's wall; from observe the same grasps plan. The frame needs no retaking: the arm
