@@ -21,12 +21,13 @@ from pydantic import Field
 from core import RGBDFrame
 from core.errors import CellError
 from core.params import StrictParams
+from perception.segmentation import Box
 
 Mask = npt.NDArray[np.bool_]
 Window = tuple[slice, slice]  # (rows, columns) of a frame
 
 
-def window_slices(box: tuple[int, int, int, int] | None, shape: tuple[int, ...]) -> Window:
+def window_slices(box: Box | None, shape: tuple[int, ...]) -> Window:
     """The slices of box (x, y, w, h) [px], or of the whole ``shape`` when ``box`` is None."""
     if box is None:
         return slice(0, shape[0]), slice(0, shape[1])
@@ -70,7 +71,7 @@ class BackgroundModel(Protocol):
         self,
         frame: RGBDFrame,
         height: npt.NDArray[np.float32] | None = None,
-        window: tuple[int, int, int, int] | None = None,
+        window: Box | None = None,
     ) -> Mask:
         """(H, W) foreground of ``frame``; ``height`` is its height above ``depth`` [m] where the
         caller has computed it already (at least inside ``window``). With ``window`` (x, y, w, h)
@@ -158,7 +159,7 @@ class DepthBackground:
         self,
         frame: RGBDFrame,
         height: npt.NDArray[np.float32] | None = None,
-        window: tuple[int, int, int, int] | None = None,
+        window: Box | None = None,
     ) -> Mask:
         self._check(frame)
         win = window_slices(window, self.depth.shape)
@@ -199,7 +200,7 @@ class RgbGmmBackground:
         self,
         frame: RGBDFrame,
         height: npt.NDArray[np.float32] | None = None,
-        window: tuple[int, int, int, int] | None = None,
+        window: Box | None = None,
     ) -> Mask:
         if frame.depth.shape != self.depth.shape:
             raise BackgroundError(f"frame is {frame.depth.shape}, background is {self.depth.shape}")

@@ -162,7 +162,7 @@ def line_candidates(
         finger_thickness=gripper.finger_thickness_m * px_per_line,
     )
     if normals is None:
-        normals = normal_field(labels, regions_window(regions), params.antipodal_sigma_px)
+        normals = frame_normals(regions, labels, params)
     top_depth = np.full(max(r.label for r in frame_regions) + 1, np.inf)  # by label; 0 stays +inf
     top_depth[[r.label for r in frame_regions]] = [r.top_depth for r in frame_regions]
     return grasps_from_lines(

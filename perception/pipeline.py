@@ -39,7 +39,7 @@ from perception.push import PushParams
 from perception.regions import find_regions
 from perception.rgd import bin_box, mask_box
 from perception.scoring import CnnScorer, GraspScorer, HeuristicScorer, RandomScorer, rank_order
-from perception.segmentation import SegmentationParams, edge_cut, foreground_box
+from perception.segmentation import Box, SegmentationParams, edge_cut, foreground_box
 from perception.types import Detection, DetectorInput, GraspPose, GraspRect, Region, Reject, Rejected
 from perception.validation import validate
 
@@ -182,7 +182,7 @@ def object_regions(
     return regions, labels, ""
 
 
-def _padded_box(roi: npt.NDArray[np.bool_], shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+def _padded_box(roi: npt.NDArray[np.bool_], shape: tuple[int, ...]) -> Box:
     """``roi``'s bounding box (x, y, w, h) [px] grown by a pixel each way, within ``shape`` (the
     whole frame where ``roi`` is empty: nothing in it is foreground, as without a window)."""
     box = foreground_box(roi)

@@ -201,20 +201,20 @@ class SimArm(Arm):
                 f"trajectory starts {start_error:.3f} rad away from the arm (tolerance {tolerance:.3f} rad)",
             )
         self._stop_requested = False
-        t0 = self.world.steps  # timed by physics steps (SimWorld.physics_since)
+        start_step = self.world.steps  # timed by physics steps (SimWorld.physics_since)
         dt = self.world.params.time_step
         steps = 0
         self.world.stepping += 1  # a gripper action beside this motion waits on its steps
         try:
             for i in range(1, len(trajectory.times)):
                 self._hold(trajectory.positions[i], trajectory.velocities[i])
-                while self.world.physics_since(t0) < trajectory.times[i] - 1e-9:
+                while self.world.physics_since(start_step) < trajectory.times[i] - 1e-9:
                     self.world.step()
                     steps += 1
                     if steps % YIELD_EVERY_STEPS == 0:
                         await asyncio.sleep(0)
                 if self._stop_requested:  # stop() already holds the arm where it was
-                    return await self._result(ExecutionOutcome.STOPPED, t0)
+                    return await self._result(ExecutionOutcome.STOPPED, start_step)
                 q, _ = self._read()
                 if np.abs(q - trajectory.positions[i]).max() > self.params.tracking_error_rad:
                     self._protective = True
@@ -224,7 +224,7 @@ class SimArm(Arm):
                         self.name,
                         self.params.tracking_error_rad,
                     )
-                    return await self._result(ExecutionOutcome.PROTECTIVE_STOP, t0)
+                    return await self._result(ExecutionOutcome.PROTECTIVE_STOP, start_step)
             if not np.any(trajectory.velocities[-1]):
                 # Ends at rest: settle onto the final sample. A trajectory ending in motion hands
                 # over to the next one at once, which starts from that motion.
@@ -236,11 +236,12 @@ class SimArm(Arm):
             raise
         finally:
             self.world.stepping -= 1
-        return await self._result(ExecutionOutcome.COMPLETED, t0)
+        return await self._result(ExecutionOutcome.COMPLETED, start_step)
 
-    async def _result(self, outcome: ExecutionOutcome, t0: int) -> ExecutionResult:
-        """The motion's outcome, ``t0`` its first step count (duration: the physics time since)."""
-        return ExecutionResult(outcome, await self.joint_state(), self.world.physics_since(t0))
+    async def _result(self, outcome: ExecutionOutcome, start_step: int) -> ExecutionResult:
+        """The motion's outcome; ``start_step``: the world's step count when it began (its
+        duration is the physics time since)."""
+        return ExecutionResult(outcome, await self.joint_state(), self.world.physics_since(start_step))
 
     async def stop(self) -> None:
         """Zero velocity at once: hold the current position (a running ``execute`` ends STOPPED)."""

@@ -129,13 +129,13 @@ class SimGripper(Gripper):
         await asyncio.sleep(0)  # an arm motion started beside this one begins stepping now
         if not self.world.stepping:
             self.world.step(4)
-        t0 = self.world.steps  # timed by physics steps (SimWorld.physics_since)
-        while self.world.physics_since(t0) < self.params.timeout_s:
+        start_step = self.world.steps  # timed by physics steps (SimWorld.physics_since)
+        while self.world.physics_since(start_step) < self.params.timeout_s:
             if not self.world.stepping:
                 self.world.step(4)
             await asyncio.sleep(0)  # the arm's motion beside, or commands (an e-stop), run now
             _, speed = self._state()
-            if speed < STALL_SPEED and self.world.physics_since(t0) > 0.1:
+            if speed < STALL_SPEED and self.world.physics_since(start_step) > 0.1:
                 break
         return self._state()[0]
 

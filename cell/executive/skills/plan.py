@@ -80,13 +80,16 @@ class PlanPick(Skill):
         for grasping in (True, False):
             refused = len(attempt.refusals)
             outcome = await self.pass_of(ctx, attempt, targets, grasping)
-            if outcome is not Outcome.FAILED:
-                break
-            if moved_at is None and len(attempt.refusals) > refused and await to_observe_to_plan_again(ctx):
+            if (
+                outcome is Outcome.FAILED
+                and moved_at is None
+                and len(attempt.refusals) > refused
+                and await to_observe_to_plan_again(ctx)
+            ):
                 moved_at, attempt.grasps_tried = len(attempt.refusals), 0  # a new start, a new budget
                 outcome = await self.pass_of(ctx, attempt, targets, grasping)
-                if outcome is not Outcome.FAILED:
-                    break
+            if outcome is not Outcome.FAILED:
+                break
         return outcome, moved_at or 0
 
     async def pass_of(
