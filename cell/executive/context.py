@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
+from cell.executive.hold_watch import HoldWatch
 from cell.executive.memory import Failure, FailureMemory, source_of
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
@@ -88,6 +89,8 @@ class Attempt:
         capture_at: The step before which the next frame is captured during the motion (None:
             capture with the arm back at observe).
         held_before_release: The gripper still held something when the arm reached the place bin.
+        lost_over_place_bin: It did not, but the object left the fingers with the arm over the
+            place bin (:mod:`cell.executive.hold_watch`): it fell in, as a released one does.
         target: The object the attempt acts on (None until the ladder chose one).
         push: The push, for a push action.
         refusals: The planner's refusals of this attempt (failure kind, reason), in order.
@@ -105,6 +108,8 @@ class Attempt:
     steps: list[Step] = field(default_factory=list)
     capture_at: StepName | None = None
     held_before_release: bool = False
+    lost_over_place_bin: bool = False
+    hold_watch: HoldWatch = field(default_factory=HoldWatch)
 
     @property
     def judged(self) -> bool:

@@ -22,6 +22,7 @@ from cell.config import CellConfig, load_config
 from cell.controller_params import ControllerParams
 from cell.events import CellEvent, EventStream
 from cell.executive.controller import Controller
+from cell.executive.hold_watch import PLACE_BIN_INSET_M, over_bin
 from cell.hardware import CellDrivers
 from cell.journal import Journal, journal_subscriber, read_journal
 from core import (
@@ -194,16 +195,24 @@ class FakeArm(Arm):
         if np.abs(trajectory.positions[0] - self.q).max() > 0.02:
             raise DriverError(self.name, "trajectory does not start at the arm")
         self.executed.append(trajectory)
+        start = self.world.t
         try:
-            for _ in range(self.yields):
+            for k in range(1, self.yields + 1):  # streams: the arm stands on the path between turns
                 self.log.append("move")
+                self._go_along(trajectory, trajectory.duration * k / (self.yields + 1), start)
                 await asyncio.sleep(0)
         except asyncio.CancelledError:
             self.log.append("cancelled")
             raise
-        self.world.t += trajectory.duration
+        self.world.t = start + trajectory.duration
         self.q = trajectory.positions[-1].copy()
         return ExecutionResult(ExecutionOutcome.COMPLETED, await self.joint_state(), trajectory.duration)
+
+    def _go_along(self, trajectory: JointTrajectory, t: float, start: float) -> None:
+        """Stand where ``trajectory`` is ``t`` [s] after it began at clock time ``start``."""
+        times = np.asarray(trajectory.times, dtype=float)
+        self.q = np.array([np.interp(t, times, trajectory.positions[:, j]) for j in range(len(self.q))])
+        self.world.t = start + t
 
     async def stop(self) -> None:
         self.stops += 1
@@ -221,6 +230,8 @@ class Grip(enum.Enum):
     EMPTY = "empty"  # closes on nothing
     SLIP_IN_LIFT = "slip_in_lift"  # loses the box while lifting: it falls back into the bin
     DROP_IN_TRANSFER = "drop_in_transfer"  # loses it on the way (outside the bin)
+    # loses it over the place bin (at the second width read there: the arm settling), into that bin
+    LOSE_OVER_PLACE_BIN = "lose_over_place_bin"
     PHANTOM = "phantom"  # stalls open on something, but the box stays in the bin
     TWO = "two"  # takes the two highest boxes at once
 
@@ -245,6 +256,7 @@ class FakeGripper(Gripper):
         self._grip = Grip.EMPTY
         self._held: Box | None = None
         self._reads = 0
+        self._reads_over_place_bin = 0
 
     async def _connect(self) -> None: ...
     async def _disconnect(self) -> None: ...
@@ -257,9 +269,15 @@ class FakeGripper(Gripper):
     async def close(self, force: float) -> GripResult:
         self.actions.append("close")
         self._grip = self.grips.pop(0) if self.grips else Grip.HOLD
-        self._reads = 0
+        self._reads = self._reads_over_place_bin = 0
         tcp_xy = self.kin.fk((await self.arm.joint_state()).position)[:2, 3]
-        if self._grip in (Grip.HOLD, Grip.SLIP_IN_LIFT, Grip.DROP_IN_TRANSFER, Grip.TWO):
+        if self._grip in (
+            Grip.HOLD,
+            Grip.SLIP_IN_LIFT,
+            Grip.DROP_IN_TRANSFER,
+            Grip.LOSE_OVER_PLACE_BIN,
+            Grip.TWO,
+        ):
             self._held = self.bin.take_at(tcp_xy)
         if self._grip is Grip.TWO and self._held is not None and self.bin.boxes:
             self.bin.boxes.remove(
@@ -270,10 +288,19 @@ class FakeGripper(Gripper):
         self.world.t += 0.3
         return GripResult(self._width, holding, force)
 
+    async def _over_place_bin(self) -> int:
+        """Width reads so far with the TCP over the place bin (where the controller's watch
+        takes a loss for one into that bin)."""
+        tcp = self.kin.fk((await self.arm.joint_state()).position)[:3, 3]
+        self._reads_over_place_bin += over_bin(tcp, self.bin.config.layout.place_bin, PLACE_BIN_INSET_M)
+        return self._reads_over_place_bin
+
     async def width(self) -> float:
         self._reads += 1
-        lost = (self._grip is Grip.SLIP_IN_LIFT and self._reads >= 1) or (
-            self._grip is Grip.DROP_IN_TRANSFER and self._reads >= 2
+        lost = (
+            (self._grip is Grip.SLIP_IN_LIFT and self._reads >= 1)
+            or (self._grip is Grip.DROP_IN_TRANSFER and self._reads >= 2)
+            or (self._grip is Grip.LOSE_OVER_PLACE_BIN and await self._over_place_bin() >= 2)
         )
         if lost and self._width > self.spec.gripper.closed_width_m:
             if self._grip is Grip.SLIP_IN_LIFT and self._held is not None:

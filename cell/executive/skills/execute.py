@@ -10,6 +10,8 @@ from __future__ import annotations
 import asyncio
 import time
 
+import numpy as np
+
 from cell.camera_view import arm_in_view
 from cell.executive.context import PerceptionJob, SkillContext
 from cell.executive.lookahead import Lookahead
@@ -72,6 +74,7 @@ class ExecutePhase(Skill):
         scene, rig = ctx.scene, ctx.rig
         attempt = scene.current_attempt()
         record = attempt.record
+        watch = attempt.hold_watch  # where the object left the fingers, if it did, on the way
         for step in attempt.steps:
             name = StepName(step.name)
             if PHASE_OF_STEP[name] is not self.phase:
@@ -81,6 +84,9 @@ class ExecutePhase(Skill):
                 continue
             if name is StepName.RELEASE:
                 attempt.held_before_release = await rig.holding()
+                if not attempt.held_before_release:
+                    q = np.asarray((await rig.arm.joint_state()).position, dtype=float)
+                    attempt.lost_over_place_bin = watch.lost_over_place_bin(rig, q)
             if name is attempt.capture_at and scene.job is None and scene.frame is None:
                 # The arm has left the camera's view: capture now, perceive while the arm goes on.
                 frame, problem = await rig.capture()
@@ -92,7 +98,11 @@ class ExecutePhase(Skill):
                     scene.frame, scene.frame_problem = frame, problem
             if name in TRANSFER_STEPS:
                 record.windows.setdefault("transfer_wall", [time.time(), 0.0])
-            run = await run_recorded(ctx, step)
+                watch.start(rig)
+            try:
+                run = await run_recorded(ctx, step)
+            finally:
+                await watch.stop()
             await beside.join()
             if name in TRANSFER_STEPS:
                 record.windows["transfer_wall"][1] = time.time()

@@ -1,6 +1,7 @@
 """``verifying``: judge the attempt with the frame after it, close it, apply the stop rule.
 
-A pick succeeded when the gripper still held something at the place bin, the surface under the
+A pick succeeded when the gripper still held something at the place bin (or the object left the
+fingers with the arm already over it: :mod:`cell.executive.hold_watch`), the surface under the
 grasp is now lower than the object was, and no other object left with it — all from sensors. A
 push succeeded when its target moved: the depth over its region changed beyond the sensor's
 noise. Attempts that failed earlier (nothing to grasp, no plan, an empty grasp, a slip) keep
@@ -93,7 +94,7 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
         background.depth - following.frame.depth,
         attempt.perceived.frame.intrinsics.fx,
     )
-    if not attempt.held_before_release:
+    if not (attempt.held_before_release or attempt.lost_over_place_bin):
         record.failure, record.detail = FailureKind.SLIP, "dropped during transfer"
     elif not removed:
         record.failure, record.detail = FailureKind.NOT_REMOVED, "the grasped region is still in the bin"
@@ -102,3 +103,5 @@ def judge(rig: Rig, attempt: Attempt, following: Perceived) -> None:
         record.detail = f"{lost} objects left the bin at once"
     else:
         record.success = True
+        if not attempt.held_before_release:
+            record.detail = "left the fingers over the place bin, before the release"

@@ -101,6 +101,26 @@ def test_verification_judges_a_pick_from_the_gripper_and_the_next_frame(
     assert first["recovery"] == []  # found with the arm back at observe: nothing to recover
 
 
+@pytest.mark.parametrize(
+    ("grip", "success", "detail"),
+    [
+        (Grip.LOSE_OVER_PLACE_BIN, True, "left the fingers over the place bin, before the release"),
+        (Grip.DROP_IN_TRANSFER, False, "dropped during transfer"),
+    ],
+)
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_where_the_object_left_the_fingers_decides_between_a_pick_and_a_slip(
+    tmp_path: Path, robot: str, grip: Grip, success: bool, detail: str
+) -> None:
+    cell = make_cell(tmp_path, robot, grips=[grip])
+    cell.arm.yields = 10  # each motion streams: the grip is read on the way (hold_watch)
+    clear(cell)
+    first = cell.records("attempt")[0]
+    assert (first["success"], first["detail"]) == (success, detail)
+    assert first["failure"] == (None if success else "slip")
+    assert cell.bin.boxes == []  # the scene goes on to clear the bin either way
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_a_planning_failure_moves_nothing_and_counts_toward_the_stop_rule(tmp_path: Path, robot: str) -> None:
     config = sim_config(robot)
