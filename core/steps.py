@@ -20,6 +20,7 @@ class StepName(enum.StrEnum):
     TRANSFER = "transfer"  # joint move above the place bin
     TRANSFER_OUT = "transfer_out"  # the rest of the transfer, once the arm left the camera's view
     RELEASE = "release"
+    DEPART = "depart"  # straight line up from the release, the fingertips clear of what they let go
     RETREAT = "retreat"  # joint move back to observe
     RETREAT_OUT = "retreat_out"  # the rest of the retreat, once the arm left the camera's view
     PUSH = "push"  # a push: straight along the floor (plan: close, pregrasp, approach, push, lift, retreat)
@@ -45,6 +46,7 @@ PHASE_OF_STEP: dict[StepName, Phase] = {
     StepName.TRANSFER: Phase.TRANSFER,
     StepName.TRANSFER_OUT: Phase.TRANSFER,
     StepName.RELEASE: Phase.PLACE,
+    StepName.DEPART: Phase.PLACE,
     StepName.RETREAT: Phase.RETREAT,
     StepName.RETREAT_OUT: Phase.RETREAT,
     StepName.PUSH: Phase.APPROACH,  # a push runs in its own state (``pushing``), not in these phases

@@ -4,11 +4,13 @@ from wherever the arm is (observe, or the last release when the next grasp was k
 pre-grasp back along the grasp's approach axis, passed in motion (the gripper opening meanwhile)
 -> straight approach, slowing to rest at the grasp -> close -> straight lift, leaving it moving ->
 transfer above the place bin, as low as the carried object clears the rims and what stays in the
-bin -> release on arrival -> retreat to observe (the controller may skip it and plan the next pick
-from here). Every sample of every segment is within the joint limits (Ruckig extrema, line
-checks of positions, speeds and accelerations), every pose was reached by IK, and configurations
-every ``collision_step_s`` are checked against the cell model, the fingers at the opening each
-step plans and the carried object as a box below the TCP on the transfer.
+bin -> release on arrival -> (where something lies at that spot already) straight up, the
+fingertips clear of the object let go -> retreat to observe (the controller may skip it and plan
+the next pick from where the arm stands). Every sample
+of every segment is within the joint limits (Ruckig extrema, line checks of positions, speeds and
+accelerations), every pose was reached by IK, and configurations every ``collision_step_s`` are
+checked against the cell model, the fingers at the opening each step plans and the carried object
+as a box below the TCP on the transfer.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from motion.collision import CellBox, CellCollisionModel
 from motion.errors import MotionError, PlanCollision
 from motion.ik import solve_grasp
 from motion.kinematics import ArmKinematics
-from motion.release import release_joints
+from motion.release import depart_line, release_joints
 from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
@@ -121,6 +123,9 @@ class Carry:
         held_below_m: How far it may hang below the TCP along the approach axis [m].
         pick_rim_z, place_rim_z: Heights of the bins' rims [m], world.
         contents: The pick bin's inside up to the top of what stays in it (None: nothing stays).
+        place_floor_z: Height of the place bin's floor [m], world.
+        place_pile_m: Height of what the controller let go at the release's spot, above that
+            floor [m] (0: nothing lies there).
     """
 
     held_size_m: tuple[float, float]
@@ -128,6 +133,8 @@ class Carry:
     pick_rim_z: float
     place_rim_z: float
     contents: CellBox | None
+    place_floor_z: float = 0.0
+    place_pile_m: float = 0.0
 
     @classmethod
     def of(
@@ -136,9 +143,11 @@ class Carry:
         held_size_m: tuple[float, float],
         held_below_m: float,
         contents_height_m: float,
+        place_pile_m: float = 0.0,
     ) -> Carry:
         """The carry of an object in ``layout``'s pick bin; ``contents_height_m`` [m] is the top of
-        the tallest thing left in the bin above its floor (0: empty)."""
+        the tallest thing left in the bin above its floor (0: empty), ``place_pile_m`` [m] the
+        height of what lies at the release's spot in the place bin (0: nothing)."""
         pick, place = layout.pick_bin, layout.place_bin
         contents = None
         if contents_height_m > 0.0:
@@ -151,6 +160,8 @@ class Carry:
             pick.floor_thickness + pick.wall_height,
             place.floor_thickness + place.wall_height,
             contents,
+            place.floor_thickness,
+            max(place_pile_m, 0.0),
         )
 
     def lift_heights(self, grasp_z: float, params: PlanParams) -> list[float]:
@@ -174,13 +185,16 @@ class Carry:
         return float(self.contents.T_world_box[2, 3] + self.contents.size[2] / 2)
 
     def release_z(self, place_z: float, params: PlanParams) -> float:
-        """TCP height [m] to release at: the object's bottom clear of the place bin's rim, within
-        the place point and the place height above it."""
-        low = self.place_rim_z + self.held_below_m + params.clearance_m
-        return float(np.clip(low, place_z, place_z + params.place_height_m))
+        """TCP height [m] to release at: the object's bottom clear of the place bin's rim and of
+        the pile at the spot, within the place point and the place height above it (above the
+        pile, where one stands)."""
+        pile_top = self.place_floor_z + self.place_pile_m
+        low = max(self.place_rim_z, pile_top) + self.held_below_m + params.clearance_m
+        return float(np.clip(low, place_z, place_z + params.place_height_m + self.place_pile_m))
 
 
-OPEN_AFTER = (StepName.RELEASE, StepName.RETREAT)  # the fingers stand at the release width from it on
+# the fingers stand at the release width from the release on
+OPEN_AFTER = (StepName.RELEASE, StepName.DEPART, StepName.RETREAT)
 
 
 def check_collisions(
@@ -397,6 +411,12 @@ def plan_pick(
         above_place[2] = carry.release_z(float(place_position[2]), params)
     q_place = release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
+    # Where something lies at the release's spot already, the fingers rise clear of what they let
+    # go before anything moves sideways (motion.release.depart_line); over a bare floor the object
+    # falls below the fingertips.
+    departs = carry is not None and carry.place_pile_m > 0.0
+    place_steps = [Step(StepName.DEPART, depart_line(kin, q_place, params))] if departs else []
+    q_left = place_steps[-1].trajectory.positions[-1] if place_steps else q_place  # type: ignore[union-attr]
     steps = [
         Step(StepName.OPEN, gripper="open", width_m=width),
         Step(StepName.PREGRASP, pregrasp),
@@ -405,7 +425,8 @@ def plan_pick(
         Step(StepName.LIFT, lift),
         Step(StepName.TRANSFER, transfer),
         Step(StepName.RELEASE, gripper="open", width_m=release_width),
-        Step(StepName.RETREAT, joint_move(q_place, observe, kin.limits, joints, dt, scale, "retreat")),
+        *place_steps,
+        Step(StepName.RETREAT, joint_move(q_left, observe, kin.limits, joints, dt, scale, "retreat")),
     ]
     # The fingers move to the grasp's opening during the pre-grasp move where they can.
     swept = fingers_beside_first_move(collision, steps, spec.gripper, width_now_m, width, params)

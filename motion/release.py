@@ -1,5 +1,6 @@
 """Where the hand releases: the joints over the place bin, chosen for a short transfer and, where
-the controller asks, for an arm out of the camera's view (the next frame is then taken at once)."""
+the controller asks, for an arm out of the camera's view (the next frame is then taken at once);
+and how it leaves: straight up, clear of the object it let go."""
 
 from __future__ import annotations
 
@@ -10,10 +11,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from core import JointTrajectory
 from motion.errors import MotionError
 from motion.ik import solve_grasp, top_down
 from motion.kinematics import ArmKinematics
-from motion.trajectory import joint_move
+from motion.trajectory import cartesian_line, joint_move, refine
 
 if TYPE_CHECKING:  # motion.plan imports this module
     from motion.plan import PlanParams
@@ -80,3 +82,36 @@ def release_joints(
         if clear:
             return min(clear, key=lambda o: o[0])[1]
     return free[-1][1]
+
+
+# The depart rises the fingers' length plus this above the release [m]: the fingertips clear an
+# object that landed on a pile with its top up at the palm.
+DEPART_MARGIN_M = 0.01
+
+
+def depart_line(kin: ArmKinematics, q_release: FloatArray, params: PlanParams) -> JointTrajectory:
+    """The move straight up from the release at joints ``q_release`` [rad], from rest to rest.
+
+    An object let go onto a pile in the place bin can stay between the open fingers; a sideways
+    move from there (the retreat, or the next action's first move, its fingers closing beside it)
+    drags it over the wall. Rising first by the fingers' length (:data:`DEPART_MARGIN_M` more)
+    leaves it where it landed. A joint move to the pose above (its IK from the release's joints)
+    is as good as a straight line over a few centimetres and takes the joints' time, not a line's.
+    """
+    T_up = kin.fk(q_release)
+    T_up[2, 3] += kin.spec.gripper.finger_size_m[2] + DEPART_MARGIN_M
+    q_up = refine(kin, q_release, T_up)
+    if float(np.linalg.norm(kin.fk(q_up)[:3, 3] - T_up[:3, 3])) > 1e-3:  # refine kept q: a line
+        return cartesian_line(
+            kin,
+            q_release,
+            kin.fk(q_release),
+            T_up,
+            params.control_dt_s,
+            params.line_speed_m_s,
+            params.line_accel_m_s2,
+            "depart",
+        )
+    return joint_move(
+        q_release, q_up, kin.limits, kin.spec.arm_joints, params.control_dt_s, params.speed_scale, "depart"
+    )

@@ -20,6 +20,7 @@ from cell.events import AttemptStarted
 from cell.executive.commands import CommandInbox
 from cell.executive.hold_watch import HoldWatch
 from cell.executive.memory import Failure, FailureMemory, source_of
+from cell.executive.place_fill import PlaceFill
 from cell.executive.rig import Rig
 from cell.records import AttemptRecord
 from core import CellError, FailureKind, RGBDFrame, StepName
@@ -153,6 +154,7 @@ class SceneContext:
     cleared: bool = False
     pushes: int = 0
     pushes_in_a_row: int = 0
+    place_fill: PlaceFill = field(default_factory=lambda: PlaceFill([np.zeros(2)]))
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""

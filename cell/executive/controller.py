@@ -34,6 +34,7 @@ from cell.executive.commands import CommandInbox
 from cell.executive.context import SceneContext, SkillContext
 from cell.executive.machine import build_machine
 from cell.executive.memory import FailureMemory
+from cell.executive.place_fill import PlaceFill
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill, SkillRun
 from cell.executive.table import (
@@ -162,7 +163,9 @@ class Controller:
             await self._settled()
             return self._halt or ENDING_OF_STATE[State(self.state)]
         memory = FailureMemory(self.rig.params.memory_change_m)
-        context = self.scene = SceneContext(scene, self.rig.now(), memory=memory)
+        context = self.scene = SceneContext(
+            scene, self.rig.now(), memory=memory, place_fill=PlaceFill(self.rig.place_spots)
+        )
         self.events.emit(SceneStarted(scene, context.t_start))
         try:
             await self._guarded(self._fire(Command.START))

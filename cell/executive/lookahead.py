@@ -30,6 +30,7 @@ import numpy as np
 from cell.camera_view import arm_in_view
 from cell.executive.context import Perceived, PerceptionJob
 from cell.executive.memory import FailureMemory
+from cell.executive.place_fill import PlaceTarget
 from cell.executive.rig import Rig
 from core import FloatArray
 from motion.collision import CellCollisionModel, layout_boxes
@@ -84,9 +85,10 @@ class Planned:
 class Lookahead:
     """The next pick's likeliest grasps, planned from this pick's end while the arm places."""
 
-    def __init__(self, rig: Rig, q_start: FloatArray, width_m: float) -> None:
+    def __init__(self, rig: Rig, q_start: FloatArray, width_m: float, place: PlaceTarget) -> None:
         self.q_start = np.asarray(q_start, dtype=float)
         self.width_m = width_m
+        self.place = place
         self.detection: Detection | None = None
         self.grasps: list[GraspPose] = []  # in the order planned
         self._rig = rig
@@ -96,11 +98,17 @@ class Lookahead:
 
     @classmethod
     def start(
-        cls, rig: Rig, job: PerceptionJob, memory: FailureMemory, q_start: FloatArray, width_m: float
+        cls,
+        rig: Rig,
+        job: PerceptionJob,
+        memory: FailureMemory,
+        q_start: FloatArray,
+        width_m: float,
+        place: PlaceTarget,
     ) -> Lookahead:
-        """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, once
-        ``job``'s detection is in."""
-        lookahead = cls(rig, q_start, width_m)
+        """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, to
+        release at ``place``, once ``job``'s detection is in."""
+        lookahead = cls(rig, q_start, width_m, place)
         # The memory as the frame leaves it, taken now: the attempt under way is judged (and its
         # failure remembered) before or after the detection is in, as the threads happen to run.
         seen = memory.as_seen_in(job.frame.depth)
@@ -126,8 +134,8 @@ class Lookahead:
         self._planned = [loop.create_future() for _ in grasps]
         model = PlanningModel.of(rig)
         view, radius = rig.calibrated.view, rig.params.arm_radius_m
-        carries = [carry_of(rig, perceived, g) for g in grasps]
-        place, params, t_ready = rig.place_position, rig.motion, job.t_capture + seconds
+        carries = [carry_of(rig, perceived, g, self.place.pile_m) for g in grasps]
+        place, params, t_ready = self.place.position, rig.motion, job.t_capture + seconds
 
         def release_clear(q: FloatArray) -> bool:
             return not arm_in_view(model.kin, q, view, radius)

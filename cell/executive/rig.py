@@ -20,6 +20,7 @@ from cell.camera_view import CameraView, pick_bin_roi
 from cell.controller_params import ControllerParams
 from cell.events import ArmMoving, EventStream, MotionCut
 from cell.executive.health import frame_problem
+from cell.executive.place_fill import PlaceFill, PlaceTarget, reachable_spots
 from cell.executive.steps import joint_move_to
 from cell.hand import hand_model
 from cell.hardware import CellDrivers
@@ -40,11 +41,12 @@ PLACE_ABOVE_FLOOR_M = 0.04
 AT_OBSERVE_RAD = 1e-3  # the arm stands at observe when every joint is this close to it [rad]
 
 
-def place_position(layout: CellLayout) -> FloatArray:
-    """Where the TCP releases an object in ``layout``'s place bin, before the plan's place
-    height [m], world."""
+def place_position(layout: CellLayout, xy: FloatArray | None = None) -> FloatArray:
+    """Where the TCP releases an object in ``layout``'s place bin (over ``xy`` [m], default its
+    centre), before the plan's place height [m], world."""
     b = layout.place_bin
-    return np.array([*b.center, b.floor_thickness + PLACE_ABOVE_FLOOR_M])
+    at = b.center if xy is None else xy[:2]
+    return np.array([*at, b.floor_thickness + PLACE_ABOVE_FLOOR_M])
 
 
 @dataclass
@@ -78,6 +80,7 @@ class Rig:
     last_frame: RGBDFrame | None = None  # the camera's previous frame, for the frozen check
     bad_frames: int = 0  # unusable frames in a row
     spare_models: dict[str, object] = field(default_factory=dict)  # models kept for other threads, by use
+    _place_spots: list[FloatArray] | None = None
 
     @classmethod
     def build(
@@ -157,8 +160,24 @@ class Rig:
 
     @property
     def place_position(self) -> FloatArray:
-        """Where the TCP releases an object, before the plan's place height [m], world."""
+        """Where the TCP releases an object at the place bin's centre, before the plan's place
+        height [m], world."""
         return place_position(self.layout)
+
+    @property
+    def place_spots(self) -> list[FloatArray]:
+        """The place bin's release spots the arm reaches (:mod:`cell.executive.place_fill`),
+        found once."""
+        if self._place_spots is None:
+            release_z = float(self.place_position[2]) + self.motion.place_height_m
+            self._place_spots = reachable_spots(self.kin, self.layout, release_z)
+        return self._place_spots
+
+    def place_target(self, fill: PlaceFill, pending: tuple[int, float] | None = None) -> PlaceTarget:
+        """Where the next object goes in the place bin (``pending``: a spot and the height of an
+        object on its way there): the release point and the height of the pile at it."""
+        spot = fill.choose(pending)
+        return PlaceTarget(place_position(self.layout, fill.spots[spot]), fill.pile_m(spot, pending))
 
     async def holding(self) -> bool:
         """Do the fingers stand open on something (from the gripper's width alone)?"""

@@ -84,9 +84,12 @@ class ExecutePhase(Skill):
                 continue
             if name is StepName.RELEASE:
                 attempt.held_before_release = await rig.holding()
+                q = np.asarray((await rig.arm.joint_state()).position, dtype=float)
                 if not attempt.held_before_release:
-                    q = np.asarray((await rig.arm.joint_state()).position, dtype=float)
                     attempt.lost_over_place_bin = watch.lost_over_place_bin(rig, q)
+                if attempt.grasp is not None and (attempt.held_before_release or attempt.lost_over_place_bin):
+                    fill = scene.place_fill
+                    fill.released(fill.nearest(rig.kin.fk(q)[:2, 3]), attempt.grasp.object_height)
             if name is attempt.capture_at and scene.job is None and scene.frame is None:
                 # The arm has left the camera's view: capture now, perceive while the arm goes on.
                 frame, problem = await rig.capture()
@@ -138,7 +141,11 @@ def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:
     release = next((s for s in attempt.steps if s.name == StepName.RELEASE), None)
     if not moves or release is None or release.width_m is None or moves[-1].trajectory is None:
         return None
-    return Lookahead.start(rig, job, ctx.scene.memory, moves[-1].trajectory.positions[-1], release.width_m)
+    # The object on its way now lies at its spot by the time the next pick releases.
+    fill, q_release = ctx.scene.place_fill, moves[-1].trajectory.positions[-1]
+    pending = (fill.nearest(rig.kin.fk(q_release)[:2, 3]), attempt.grasp.object_height)
+    place = rig.place_target(fill, pending)
+    return Lookahead.start(rig, job, ctx.scene.memory, q_release, release.width_m, place)
 
 
 async def next_known(ctx: SkillContext) -> bool:

@@ -24,6 +24,7 @@ from cell.camera_view import arm_in_view
 from cell.executive.context import Perceived, SkillContext, Target
 from cell.executive.lookahead import Lookahead
 from cell.executive.memory import source_of
+from cell.executive.place_fill import PlaceTarget
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
@@ -68,7 +69,8 @@ class GraspRung(Rung):
         tries = self.choices(target)[: max(budget, 0)]
         if not tries:
             return Outcome.FAILED
-        plan, grasp, refusals = await plan_first(rig, tries, attempt.perceived, ctx.scene.lookahead)
+        place = rig.place_target(ctx.scene.place_fill)
+        plan, grasp, refusals = await plan_first(rig, tries, place, attempt.perceived, ctx.scene.lookahead)
         attempt.grasps_tried += len(refusals) + (plan is not None)
         attempt.refusals += refusals
         if plan is None or grasp is None:
@@ -155,12 +157,17 @@ def plan_one_push(
 
 
 async def plan_first(
-    rig: Rig, grasps: list[GraspPose], perceived: Perceived | None = None, lookahead: Lookahead | None = None
+    rig: Rig,
+    grasps: list[GraspPose],
+    place: PlaceTarget,
+    perceived: Perceived | None = None,
+    lookahead: Lookahead | None = None,
 ) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
-    """The first of ``grasps`` that can be planned, with its plan, and the refusals before it
-    (failure kind and the planner's reason, in the order tried). With ``perceived`` (the frame
-    the grasps came from) each plan carries its object out at the height the frame allows; a
-    grasp ``lookahead`` planned from where the arm stands is taken from it."""
+    """The first of ``grasps`` that can be planned (releasing at ``place``), with its plan, and
+    the refusals before it (failure kind and the planner's reason, in the order tried). With
+    ``perceived`` (the frame the grasps came from) each plan carries its object out at the height
+    the frame allows; a grasp ``lookahead`` planned from where the arm stands is taken from it
+    (released where the lookahead chose)."""
     q = (await rig.arm.joint_state()).position
     width_now = await rig.gripper.width()
     release_clear = None
@@ -179,14 +186,14 @@ async def plan_first(
             continue
         t0 = time.perf_counter()
         try:
-            carry = carry_of(rig, perceived, grasp) if perceived is not None else None
+            carry = carry_of(rig, perceived, grasp, place.pile_m) if perceived is not None else None
             plan = plan_pick(
                 rig.kin,
                 rig.collision,
                 q,
                 grasp.tcp_pose(),
                 grasp.opening,
-                rig.place_position,
+                place.position,
                 rig.motion,
                 carry,
                 width_now,
@@ -201,10 +208,10 @@ async def plan_first(
     return None, None, refusals
 
 
-def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose) -> Carry:
+def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose, place_pile_m: float = 0.0) -> Carry:
     """What ``grasp`` carries out of the bin, from the frame alone: its object hangs to the floor
     below the TCP and is as wide as its blob's box (diagonal, at its top's depth); what stays is as
-    tall as the tallest other blob."""
+    tall as the tallest other blob; ``place_pile_m`` [m] stands at the release's spot."""
     regions = perceived.detection.regions
     fx = perceived.frame.intrinsics.fx
     own = next((r for r in regions if r.label == grasp.rect.region), None)
@@ -213,5 +220,9 @@ def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose) -> Carry:
         side = max(side, float(np.hypot(own.bbox[2], own.bbox[3])) * own.top_depth / fx)
     others = [r.height for r in regions if r.label != grasp.rect.region]
     return Carry.of(
-        rig.layout, (side, side), grasp.object_height - grasp.approach_depth, max(others, default=0.0)
+        rig.layout,
+        (side, side),
+        grasp.object_height - grasp.approach_depth,
+        max(others, default=0.0),
+        place_pile_m,
     )

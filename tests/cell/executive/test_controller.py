@@ -440,11 +440,11 @@ def test_grasps_refused_from_where_the_arm_stands_are_planned_again_from_observe
     observe = np.array(cell.arm.spec.observe)
     real_plan_first = ladder.plan_first
 
-    async def refused_away_from_observe(rig, grasps, perceived=None, lookahead=None):  # type: ignore[no-untyped-def]
+    async def refused_away_from_observe(rig, grasps, place, perceived=None, lookahead=None):  # type: ignore[no-untyped-def]
         q = (await rig.arm.joint_state()).position
         if np.abs(q - observe).max() > 1e-3:
             return None, None, [(FailureKind.PLAN_COLLISION, "refused from here") for _ in grasps]
-        return await real_plan_first(rig, grasps, perceived, lookahead)
+        return await real_plan_first(rig, grasps, place, perceived, lookahead)
 
     monkeypatch.setattr(ladder, "plan_first", refused_away_from_observe)
     away = observe + np.array([0.25, *[0.0] * (len(observe) - 1)])
