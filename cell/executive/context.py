@@ -154,7 +154,7 @@ class SceneContext:
     cleared: bool = False
     pushes: int = 0
     pushes_in_a_row: int = 0
-    place_fill: PlaceFill = field(default_factory=lambda: PlaceFill([np.zeros(2)]))
+    place_fill: PlaceFill = field(default_factory=lambda: PlaceFill([np.zeros(2)], [np.inf]))
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""

@@ -164,7 +164,10 @@ class Controller:
             return self._halt or ENDING_OF_STATE[State(self.state)]
         memory = FailureMemory(self.rig.params.memory_change_m)
         context = self.scene = SceneContext(
-            scene, self.rig.now(), memory=memory, place_fill=PlaceFill(self.rig.place_spots)
+            scene,
+            self.rig.now(),
+            memory=memory,
+            place_fill=PlaceFill.of(self.rig.place_spots, self.rig.layout),
         )
         self.events.emit(SceneStarted(scene, context.t_start))
         try:

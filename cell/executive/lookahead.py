@@ -30,7 +30,7 @@ import numpy as np
 from cell.camera_view import arm_in_view
 from cell.executive.context import Perceived, PerceptionJob
 from cell.executive.memory import FailureMemory
-from cell.executive.place_fill import PlaceTarget
+from cell.executive.place_fill import PlaceFill
 from cell.executive.rig import Rig
 from core import FloatArray
 from motion.collision import CellCollisionModel, layout_boxes
@@ -85,10 +85,12 @@ class Planned:
 class Lookahead:
     """The next pick's likeliest grasps, planned from this pick's end while the arm places."""
 
-    def __init__(self, rig: Rig, q_start: FloatArray, width_m: float, place: PlaceTarget) -> None:
+    def __init__(
+        self, rig: Rig, q_start: FloatArray, width_m: float, fill: PlaceFill, pending: tuple[int, float]
+    ) -> None:
         self.q_start = np.asarray(q_start, dtype=float)
         self.width_m = width_m
-        self.place = place
+        self.fill, self.pending = fill, pending
         self.detection: Detection | None = None
         self.grasps: list[GraspPose] = []  # in the order planned
         self._rig = rig
@@ -104,11 +106,13 @@ class Lookahead:
         memory: FailureMemory,
         q_start: FloatArray,
         width_m: float,
-        place: PlaceTarget,
+        fill: PlaceFill,
+        pending: tuple[int, float],
     ) -> Lookahead:
-        """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, to
-        release at ``place``, once ``job``'s detection is in."""
-        lookahead = cls(rig, q_start, width_m, place)
+        """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, once
+        ``job``'s detection is in; each plan releases where ``fill`` has room, the object of
+        this pick (``pending``: its spot and height) let go by then."""
+        lookahead = cls(rig, q_start, width_m, fill, pending)
         # The memory as the frame leaves it, taken now: the attempt under way is judged (and its
         # failure remembered) before or after the detection is in, as the threads happen to run.
         seen = memory.as_seen_in(job.frame.depth)
@@ -116,7 +120,7 @@ class Lookahead:
         return lookahead
 
     async def _prepare(self, job: PerceptionJob, memory: FailureMemory) -> None:
-        from cell.executive.skills.ladder import carry_of  # the ladder plans with this module
+        from cell.executive.skills.ladder import release_for  # the ladder plans with this module
         from cell.executive.skills.plan import targets_of
 
         try:
@@ -134,15 +138,16 @@ class Lookahead:
         self._planned = [loop.create_future() for _ in grasps]
         model = PlanningModel.of(rig)
         view, radius = rig.calibrated.view, rig.params.arm_radius_m
-        carries = [carry_of(rig, perceived, g, self.place.pile_m) for g in grasps]
-        place, params, t_ready = self.place.position, rig.motion, job.t_capture + seconds
+        # Chosen here, on the event loop: the fill changes there as objects are let go.
+        releases = [release_for(rig, self.fill, perceived, g, self.pending) for g in grasps]
+        params, t_ready = rig.motion, job.t_capture + seconds
 
         def release_clear(q: FloatArray) -> bool:
             return not arm_in_view(model.kin, q, view, radius)
 
         def work() -> None:
             spent, done = 0.0, False
-            for k, (grasp, carry) in enumerate(zip(grasps, carries, strict=True)):
+            for k, (grasp, (place, carry)) in enumerate(zip(grasps, releases, strict=True)):
                 if done or self._stop.is_set():  # after the first plan, or stopped: not planned
                     self._hand_over(loop, k, None)
                     continue
@@ -155,7 +160,7 @@ class Lookahead:
                         self.q_start,
                         grasp.tcp_pose(),
                         grasp.opening,
-                        place,
+                        place.position,
                         params,
                         carry,
                         self.width_m,

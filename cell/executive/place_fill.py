@@ -25,19 +25,30 @@ from motion.errors import MotionError
 from motion.ik import solve_top_down
 from motion.kinematics import ArmKinematics
 
-SPOT_PITCH_M = 0.07  # about the widest object a gripper here holds, and some [m]
-SPOT_INSET_M = 0.04  # a spot's distance from the walls: half the widest object, and some [m]
+SPOT_PITCH_M = 0.05  # between neighbouring spots [m]
+SPOT_INSET_M = 0.03  # the outermost spots' distance from the walls [m]
+# An object goes only to a spot at least half its size (as the pick carries it) and this much
+# from every wall: one that slips as the arm slows into the release, or bounces, stays in [m].
+FIT_MARGIN_M = 0.01
 
 
 def spot_grid(layout: CellLayout) -> list[FloatArray]:
-    """(2,) xy [m] of the spots on ``layout``'s place bin floor, row by row (at least its centre)."""
+    """(2,) xy [m] of the spots on ``layout``'s place bin floor: a grid about its centre,
+    ``SPOT_PITCH_M`` apart, the outermost ``SPOT_INSET_M`` or more from the walls, the most
+    central first."""
     b = layout.place_bin
     axes = []
     for centre, size in zip(b.center, b.inner_size, strict=True):
-        span = max(size - 2.0 * SPOT_INSET_M, 0.0)
-        n = int(span // SPOT_PITCH_M) + 1
-        axes.append(centre + (np.arange(n) - (n - 1) / 2.0) * (span / max(n - 1, 1)))
-    return [np.array([x, y]) for y in axes[1] for x in axes[0]]
+        m = int(max(size / 2.0 - SPOT_INSET_M, 0.0) // SPOT_PITCH_M)
+        axes.append(centre + SPOT_PITCH_M * np.arange(-m, m + 1))
+    grid = [np.array([x, y]) for y in axes[1] for x in axes[0]]
+    return sorted(grid, key=lambda xy: float(np.hypot(*(xy - np.asarray(b.center)))))
+
+
+def wall_distance(xy: FloatArray, layout: CellLayout) -> float:
+    """How far world point ``xy`` [m] lies from the nearest wall of ``layout``'s place bin [m]."""
+    b = layout.place_bin
+    return float(np.min(np.asarray(b.inner_size) / 2.0 - np.abs(np.asarray(xy[:2]) - np.asarray(b.center))))
 
 
 def reachable_spots(kin: ArmKinematics, layout: CellLayout, release_z: float) -> list[FloatArray]:
@@ -70,23 +81,33 @@ class PlaceFill:
     """The place bin's spots and what the controller let go at each in this scene.
 
     Attributes:
-        spots: (2,) xy of each spot [m], world.
+        spots: (2,) xy of each spot [m], world, the most central first.
+        room: Each spot's distance from the nearest wall [m].
         heights: Sum of the heights of the objects let go at each spot [m].
     """
 
     spots: list[FloatArray]
+    room: list[float]
     heights: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.heights = self.heights or [0.0] * len(self.spots)
 
-    def choose(self, pending: tuple[int, float] | None = None) -> int:
-        """The spot with least on it (the first such in the grid's order), counting ``pending``
-        (a spot and the height of an object on its way there, not yet let go)."""
+    @classmethod
+    def of(cls, spots: list[FloatArray], layout: CellLayout) -> PlaceFill:
+        """An empty place bin's fill over ``spots`` (:func:`reachable_spots`)."""
+        return cls(list(spots), [wall_distance(xy, layout) for xy in spots])
+
+    def choose(self, half_size_m: float, pending: tuple[int, float] | None = None) -> int:
+        """The spot for an object reaching ``half_size_m`` [m] from the TCP: of the spots with
+        that much room and ``FIT_MARGIN_M`` more, the one with least on it, the most central
+        such (the most central spot where none has the room); ``pending`` is a spot and the
+        height of an object on its way there, not yet let go."""
         load = list(self.heights)
         if pending is not None:
             load[pending[0]] += pending[1]
-        return int(np.argmin(load))
+        fits = [i for i, room in enumerate(self.room) if room >= half_size_m + FIT_MARGIN_M]
+        return min(fits, key=lambda i: (load[i], i)) if fits else 0
 
     def pile_m(self, spot: int, pending: tuple[int, float] | None = None) -> float:
         """How high the objects let go at ``spot`` stand [m] (with ``pending``'s, where it goes

@@ -173,10 +173,13 @@ class Rig:
             self._place_spots = reachable_spots(self.kin, self.layout, release_z)
         return self._place_spots
 
-    def place_target(self, fill: PlaceFill, pending: tuple[int, float] | None = None) -> PlaceTarget:
-        """Where the next object goes in the place bin (``pending``: a spot and the height of an
-        object on its way there): the release point and the height of the pile at it."""
-        spot = fill.choose(pending)
+    def place_target(
+        self, fill: PlaceFill, half_size_m: float, pending: tuple[int, float] | None = None
+    ) -> PlaceTarget:
+        """Where an object reaching ``half_size_m`` [m] from the TCP goes in the place bin
+        (``pending``: a spot and the height of an object on its way there): the release point and
+        the height of the pile at it."""
+        spot = fill.choose(half_size_m, pending)
         return PlaceTarget(place_position(self.layout, fill.spots[spot]), fill.pile_m(spot, pending))
 
     async def holding(self) -> bool:

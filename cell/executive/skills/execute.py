@@ -144,8 +144,7 @@ def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:
     # The object on its way now lies at its spot by the time the next pick releases.
     fill, q_release = ctx.scene.place_fill, moves[-1].trajectory.positions[-1]
     pending = (fill.nearest(rig.kin.fk(q_release)[:2, 3]), attempt.grasp.object_height)
-    place = rig.place_target(fill, pending)
-    return Lookahead.start(rig, job, ctx.scene.memory, q_release, release.width_m, place)
+    return Lookahead.start(rig, job, ctx.scene.memory, q_release, release.width_m, fill, pending)
 
 
 async def next_known(ctx: SkillContext) -> bool:

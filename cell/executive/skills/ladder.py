@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
@@ -24,7 +25,7 @@ from cell.camera_view import arm_in_view
 from cell.executive.context import Perceived, SkillContext, Target
 from cell.executive.lookahead import Lookahead
 from cell.executive.memory import source_of
-from cell.executive.place_fill import PlaceTarget
+from cell.executive.place_fill import PlaceFill, PlaceTarget
 from cell.executive.rig import Rig
 from cell.executive.skill import Skill
 from cell.executive.table import Outcome
@@ -69,8 +70,9 @@ class GraspRung(Rung):
         tries = self.choices(target)[: max(budget, 0)]
         if not tries:
             return Outcome.FAILED
-        place = rig.place_target(ctx.scene.place_fill)
-        plan, grasp, refusals = await plan_first(rig, tries, place, attempt.perceived, ctx.scene.lookahead)
+        plan, grasp, refusals = await plan_first(
+            rig, tries, ctx.scene.place_fill, attempt.perceived, ctx.scene.lookahead
+        )
         attempt.grasps_tried += len(refusals) + (plan is not None)
         attempt.refusals += refusals
         if plan is None or grasp is None:
@@ -159,11 +161,11 @@ def plan_one_push(
 async def plan_first(
     rig: Rig,
     grasps: list[GraspPose],
-    place: PlaceTarget,
+    fill: PlaceFill,
     perceived: Perceived | None = None,
     lookahead: Lookahead | None = None,
 ) -> tuple[PickPlan | None, GraspPose | None, list[tuple[FailureKind, str]]]:
-    """The first of ``grasps`` that can be planned (releasing at ``place``), with its plan, and
+    """The first of ``grasps`` that can be planned (releasing where ``fill`` has room), with its plan, and
     the refusals before it (failure kind and the planner's reason, in the order tried). With
     ``perceived`` (the frame the grasps came from) each plan carries its object out at the height
     the frame allows; a grasp ``lookahead`` planned from where the arm stands is taken from it
@@ -186,7 +188,7 @@ async def plan_first(
             continue
         t0 = time.perf_counter()
         try:
-            carry = carry_of(rig, perceived, grasp, place.pile_m) if perceived is not None else None
+            place, carry = release_for(rig, fill, perceived, grasp)
             plan = plan_pick(
                 rig.kin,
                 rig.collision,
@@ -208,10 +210,26 @@ async def plan_first(
     return None, None, refusals
 
 
-def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose, place_pile_m: float = 0.0) -> Carry:
+def release_for(
+    rig: Rig,
+    fill: PlaceFill,
+    perceived: Perceived | None,
+    grasp: GraspPose,
+    pending: tuple[int, float] | None = None,
+) -> tuple[PlaceTarget, Carry | None]:
+    """Where ``grasp``'s object goes in the place bin (a spot with room for it as carried,
+    ``pending`` on its way there: :meth:`PlaceFill.choose`), and the carry there (None without
+    the frame)."""
+    carry = carry_of(rig, perceived, grasp) if perceived is not None else None
+    half = max(carry.held_size_m) / 2.0 if carry is not None else grasp.opening / 2.0
+    place = rig.place_target(fill, half, pending)
+    return place, None if carry is None else replace(carry, place_pile_m=place.pile_m)
+
+
+def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose) -> Carry:
     """What ``grasp`` carries out of the bin, from the frame alone: its object hangs to the floor
     below the TCP and is as wide as its blob's box (diagonal, at its top's depth); what stays is as
-    tall as the tallest other blob; ``place_pile_m`` [m] stands at the release's spot."""
+    tall as the tallest other blob."""
     regions = perceived.detection.regions
     fx = perceived.frame.intrinsics.fx
     own = next((r for r in regions if r.label == grasp.rect.region), None)
@@ -224,5 +242,4 @@ def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose, place_pile_m: flo
         (side, side),
         grasp.object_height - grasp.approach_depth,
         max(others, default=0.0),
-        place_pile_m,
     )
