@@ -4,8 +4,8 @@ from wherever the arm is (observe, or the last release when the next grasp was k
 pre-grasp back along the grasp's approach axis, passed in motion (the gripper opening meanwhile)
 -> straight approach, slowing to rest at the grasp -> close -> straight lift, leaving it moving ->
 transfer above the place bin, as low as the carried object clears the rims and what stays in the
-bin -> release on arrival -> (where something lies at that spot already) straight up, the
-fingertips clear of the object let go -> retreat to observe (the controller may skip it and plan
+bin -> release on arrival -> (where the object let go would land between the fingers) straight up,
+the fingertips clear of it -> retreat to observe (the controller may skip it and plan
 the next pick from where the arm stands). Every sample
 of every segment is within the joint limits (Ruckig extrema, line checks of positions, speeds and
 accelerations), every pose was reached by IK, and configurations every ``collision_step_s`` are
@@ -32,7 +32,7 @@ from motion.collision import CellBox, CellCollisionModel
 from motion.errors import MotionError, PlanCollision
 from motion.ik import solve_grasp
 from motion.kinematics import ArmKinematics
-from motion.release import depart_line, release_joints
+from motion.release import DEPART_MARGIN_M, depart_line, release_joints
 from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
@@ -126,6 +126,8 @@ class Carry:
         place_floor_z: Height of the place bin's floor [m], world.
         place_pile_m: Height of what the controller let go at the release's spot, above that
             floor [m] (0: nothing lies there).
+        held_above_m: How far the carried object reaches above the fingertips [m] (the grasp's
+            approach depth).
     """
 
     held_size_m: tuple[float, float]
@@ -135,6 +137,7 @@ class Carry:
     contents: CellBox | None
     place_floor_z: float = 0.0
     place_pile_m: float = 0.0
+    held_above_m: float = 0.0
 
     @classmethod
     def of(
@@ -190,7 +193,14 @@ class Carry:
         pile, where one stands)."""
         pile_top = self.place_floor_z + self.place_pile_m
         low = max(self.place_rim_z, pile_top) + self.held_below_m + params.clearance_m
-        return float(np.clip(low, place_z, place_z + params.place_height_m + self.place_pile_m))
+        return float(np.clip(low, place_z, place_z + params.place_height_m))
+
+    def lands_between_fingers(self, release_z: float) -> bool:
+        """Would the object, let go at TCP height ``release_z`` [m] onto the pile at its spot,
+        still reach up between the fingertips (within ``DEPART_MARGIN_M``)? Its fall is the gap
+        from its bottom to the pile's top; it reaches ``held_above_m`` above the fingertips."""
+        fall = release_z - self.held_below_m - (self.place_floor_z + self.place_pile_m)
+        return fall < self.held_above_m + DEPART_MARGIN_M
 
 
 # the fingers stand at the release width from the release on
@@ -411,10 +421,9 @@ def plan_pick(
         above_place[2] = carry.release_z(float(place_position[2]), params)
     q_place = release_joints(kin, above_place, q_grasp, yaw, seeds, params, release_clear)
     lift, transfer = _lift_and_transfer(kin, collision, q_grasp, T_grasp, q_place, width, params, carry)
-    # Where something lies at the release's spot already, the fingers rise clear of what they let
-    # go before anything moves sideways (motion.release.depart_line); over a bare floor the object
-    # falls below the fingertips.
-    departs = carry is not None and carry.place_pile_m > 0.0
+    # Where the object let go would still stand between the fingers (it lands on the pile at its
+    # spot), they rise clear of it before anything moves sideways (motion.release.depart_line).
+    departs = carry is not None and carry.lands_between_fingers(float(above_place[2]))
     place_steps = [Step(StepName.DEPART, depart_line(kin, q_place, params))] if departs else []
     q_left = place_steps[-1].trajectory.positions[-1] if place_steps else q_place  # type: ignore[union-attr]
     steps = [

@@ -30,7 +30,7 @@ what depth sees:
 Where a push may go: the hand lowered at its start must fit the bin and land on nothing but, for
 a drag, the target's own top; along the path every pose must stay inside the walls and the
 fingers must meet nothing but the target. The controller plans the motion and verifies the
-result on the next frame (:func:`region_moved`).
+result on the next frame (:func:`perception.change.region_moved`).
 """
 
 from __future__ import annotations
@@ -45,7 +45,6 @@ from core import RGBDFrame
 from core.gripper import TIP_BELOW_TCP_M, grasp_frames
 from core.params import StrictParams
 from core.transforms import transform_points
-from perception.change import CHANGED_SHARE, changed_mask
 from perception.geometry import deproject
 from perception.hand_fit import HandFit
 from perception.room import finger_room_slides, room_ahead, thin_points
@@ -480,17 +479,3 @@ class PushPlanner:
             T[1:], closed[1:], depth_without_target, T_camera_world, K, static, dense=True
         )
         return bool((along <= 0.0).all())
-
-
-def region_moved(
-    region: Region,
-    depth_before: npt.NDArray[np.float32],
-    depth_after: npt.NDArray[np.float32],
-    change_m: float,
-) -> bool:
-    """Did the object of ``region`` (in the frame before) move: did the depth change
-    (:func:`perception.change.changed_mask`, ``change_m`` [m]) on at least ``CHANGED_SHARE`` of
-    its pixels (the memory's rule for a change around a failure)?"""
-    x, y, w, h = region.bbox
-    changed = changed_mask(depth_before[y : y + h, x : x + w], depth_after[y : y + h, x : x + w], change_m)
-    return bool(np.count_nonzero(changed & region.mask) >= CHANGED_SHARE * max(region.area, 1))

@@ -8,13 +8,15 @@ at known places; the pushes are checked with the same hand model the planner use
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from core.gripper import grasp_frame
 from perception.background import DepthBackground
+from perception.change import object_shift_m, region_moved
 from perception.pipeline import GraspDetector, PerceptionParams
-from perception.push import PushParams, PushPlanner, region_moved
+from perception.push import PushParams, PushPlanner
 from perception.types import Region
-from tests.perception.synthetic import HAND, frame
+from tests.perception.synthetic import HAND, K, frame
 from tests.perception.test_hand_fit import BIN, BOUNDS, FIT, bin_depth, with_box
 
 CX, CY = BIN.center
@@ -89,5 +91,22 @@ def test_the_next_frame_says_whether_the_pushed_object_moved() -> None:
     moved = with_box(bin_depth(), (CX, CY - 0.06), (0.04, 0.06), 0.04)
     rng = np.random.default_rng(0)
     noisy = (before + rng.normal(0.0, 0.0015, before.shape)).astype(np.float32)
-    assert region_moved(region, before, moved, 0.006)
-    assert not region_moved(region, before, noisy, 0.006)
+    assert region_moved(region, before, moved, 0.006, K.fx)
+    assert not region_moved(region, before, noisy, 0.006, K.fx)
+
+
+@pytest.mark.parametrize(("slide_m", "moved"), [(0.0, False), (0.002, False), (0.007, True), (0.012, True)])
+def test_a_nudge_of_a_few_millimetres_is_measured_as_the_objects_shift(slide_m: float, moved: bool) -> None:
+    """A slide of 7 mm moves the box's edges by about 3 px, which the changed-pixel rule forgives
+    as jitter; the best-fitting shift measures it (the truth calls 5 mm moved)."""
+    rng = np.random.default_rng(1)
+
+    def seen(depth: np.ndarray) -> np.ndarray:
+        return (depth + rng.normal(0.0, 0.0015, depth.shape)).astype(np.float32)
+
+    before = seen(with_box(bin_depth(), (CX, CY), (0.04, 0.06), 0.04))
+    (region,) = regions_of(before)
+    after = seen(with_box(bin_depth(), (CX + slide_m * 0.6, CY + slide_m * 0.8), (0.04, 0.06), 0.04))
+    shift = object_shift_m(region, before, after, K.fx)
+    assert shift == pytest.approx(slide_m, abs=0.0025)
+    assert region_moved(region, before, after, 0.006, K.fx) is moved

@@ -237,9 +237,7 @@ def carry_of(rig: Rig, perceived: Perceived, grasp: GraspPose) -> Carry:
     if own is not None:
         side = max(side, float(np.hypot(own.bbox[2], own.bbox[3])) * own.top_depth / fx)
     others = [r.height for r in regions if r.label != grasp.rect.region]
-    return Carry.of(
-        rig.layout,
-        (side, side),
-        grasp.object_height - grasp.approach_depth,
-        max(others, default=0.0),
+    carry = Carry.of(
+        rig.layout, (side, side), grasp.object_height - grasp.approach_depth, max(others, default=0.0)
     )
+    return replace(carry, held_above_m=grasp.approach_depth)

@@ -8,7 +8,7 @@ stroke is not run (``start_error_rad`` in the journal), and the push is judged l
 So the rise is planned afresh from the joints measured after the push (straight back out along
 the hand's approach axis by the plan's pre-grasp distance), checked against the cell model like
 every plan, then the arm goes back to observe. The push is judged on the next frame
-(``verifying``): its target moved or not (:func:`perception.push.region_moved`). Nothing is held,
+(``verifying``): its target moved or not (:func:`perception.change.region_moved`). Nothing is held,
 so no grip is checked here.
 """
 

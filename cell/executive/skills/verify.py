@@ -25,7 +25,7 @@ from cell.executive.skill import Skill
 from cell.executive.skills.perceive import emptiness
 from cell.executive.table import Outcome
 from core import CellError, FailureKind
-from perception.push import region_moved
+from perception.change import region_moved
 
 
 class Verify(Skill):
@@ -71,7 +71,8 @@ def judge_push(rig: Rig, attempt: Attempt, following: Perceived) -> None:
     if target is None:
         raise CellError(f"attempt {record.index}: a push without a target (a table error)")
     before, after = attempt.perceived.frame.depth, following.frame.depth
-    if region_moved(target.region, before, after, rig.params.memory_change_m):
+    fx = attempt.perceived.frame.intrinsics.fx
+    if region_moved(target.region, before, after, rig.params.memory_change_m, fx):
         record.success = True
     else:
         record.failure = FailureKind.PUSH_NO_EFFECT

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -63,9 +65,15 @@ def test_the_release_clears_the_pile_at_its_spot_as_it_clears_the_rim() -> None:
     assert bare.release_z(place_z, motion) == pytest.approx(
         np.clip(rim + 0.02 + motion.clearance_m, place_z, place_z + motion.place_height_m)
     )
-    tall = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=0.16)  # a pile above the rim
-    top = layout.place_bin.floor_thickness + 0.16
-    assert tall.release_z(place_z, motion) == pytest.approx(top + 0.02 + motion.clearance_m)
+    low_pile = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=layout.place_bin.wall_height - 0.005)  # up to the rim
+    assert low_pile.release_z(place_z, motion) == pytest.approx(bare.release_z(place_z, motion))
+    tall = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=layout.place_bin.wall_height + 0.01)  # a pile over the rim
+    top = rim + 0.01
+    assert tall.release_z(place_z, motion) == pytest.approx(
+        min(top + 0.02 + motion.clearance_m, place_z + motion.place_height_m)
+    )
+    towering = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=0.5)  # never above the place height
+    assert towering.release_z(place_z, motion) == pytest.approx(place_z + motion.place_height_m)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -78,8 +86,9 @@ def test_the_fingers_rise_straight_up_before_leaving_a_spot_where_something_lies
     T_grasp = np.eye(4)
     T_grasp[:3, :3] = np.diag([1.0, -1.0, -1.0])  # vertical, pointing down
     T_grasp[:3, 3] = (*centre, layout.pick_bin.floor_thickness + 0.02)
-    for pile, departs in ((0.0, False), (0.05, True)):
-        carry = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=pile)
+    wall = layout.place_bin.wall_height
+    for pile, departs in ((0.0, False), (wall + 0.2, True)):  # a bare spot; a pile the release cannot clear
+        carry = replace(Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=pile), held_above_m=0.02)
         plan = plan_pick(kin, None, observe, T_grasp, 0.04, place_position(layout), motion, carry)
         names = [s.name for s in plan.steps]
         assert (StepName.DEPART in names) is departs

@@ -22,8 +22,9 @@ from drivers.sim.objects import ObjectSpec
 from motion.collision import CellCollisionModel, layout_boxes
 from motion.kinematics import ArmKinematics
 from motion.push_plan import plan_push
+from perception.change import region_moved
 from perception.pipeline import GraspDetector
-from perception.push import PushPlanner, region_moved
+from perception.push import PushPlanner
 from tests.conftest import UR5_SIM
 
 RED = (0.8, 0.1, 0.1, 1.0)
@@ -107,7 +108,9 @@ def push_once(
                 "grasps_before": len(detection.grasps),
                 "push": push,
                 "moved": {n: after[n] - before[n] for n in before},
-                "seen_moving": region_moved(target, frame.depth, after_frame.depth, 0.006),
+                "seen_moving": region_moved(
+                    target, frame.depth, after_frame.depth, 0.006, frame.intrinsics.fx
+                ),
                 "grasps_after": len(cell.detector.detect(after_frame).grasps),
             }
         return {"grasps_before": len(detection.grasps), "push": None}
