@@ -65,9 +65,10 @@ def test_the_release_clears_the_pile_at_its_spot_as_it_clears_the_rim() -> None:
     assert bare.release_z(place_z, motion) == pytest.approx(
         np.clip(rim + 0.02 + motion.clearance_m, place_z, place_z + motion.place_height_m)
     )
-    low_pile = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=layout.place_bin.wall_height - 0.005)  # up to the rim
+    wall = layout.place_bin.wall_height
+    low_pile = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=wall - 0.005)  # up to the rim
     assert low_pile.release_z(place_z, motion) == pytest.approx(bare.release_z(place_z, motion))
-    tall = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=layout.place_bin.wall_height + 0.01)  # a pile over the rim
+    tall = Carry.of(layout, (0.04, 0.04), 0.02, 0.0, place_pile_m=wall + 0.01)  # a pile over the rim
     top = rim + 0.01
     assert tall.release_z(place_z, motion) == pytest.approx(
         min(top + 0.02 + motion.clearance_m, place_z + motion.place_height_m)
