@@ -20,7 +20,7 @@ class StepName(enum.StrEnum):
     TRANSFER = "transfer"  # joint move above the place bin
     TRANSFER_OUT = "transfer_out"  # the rest of the transfer, once the arm left the camera's view
     RELEASE = "release"
-    DEPART = "depart"  # straight line up from the release, the fingertips clear of what they let go
+    DEPART = "depart"  # straight up from the release, the fingertips clear of what they let go
     RETREAT = "retreat"  # joint move back to observe
     RETREAT_OUT = "retreat_out"  # the rest of the retreat, once the arm left the camera's view
     PUSH = "push"  # a push: straight along the floor (plan: close, pregrasp, approach, push, lift, retreat)

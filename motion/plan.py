@@ -25,14 +25,14 @@ import numpy.typing as npt
 from pydantic import Field
 
 from core import JointTrajectory, StepName
-from core.gripper import GripperSpec
+from core.gripper import TIP_BELOW_TCP_M, GripperSpec
 from core.layout import CellLayout
 from core.params import StrictParams
 from motion.collision import CellBox, CellCollisionModel
 from motion.errors import MotionError, PlanCollision
 from motion.ik import solve_grasp
 from motion.kinematics import ArmKinematics
-from motion.release import DEPART_MARGIN_M, depart_line, release_joints
+from motion.release import depart_line, release_joints
 from motion.trajectory import cartesian_line, joint_move, refine
 
 FloatArray = npt.NDArray[np.float64]
@@ -126,8 +126,8 @@ class Carry:
         place_floor_z: Height of the place bin's floor [m], world.
         place_pile_m: Height of what the controller let go at the release's spot, above that
             floor [m] (0: nothing lies there).
-        held_above_m: How far the carried object reaches above the fingertips [m] (the grasp's
-            approach depth).
+        held_above_m: How far the carried object reaches above the TCP [m] (the grasp's approach
+            depth).
     """
 
     held_size_m: tuple[float, float]
@@ -189,18 +189,18 @@ class Carry:
 
     def release_z(self, place_z: float, params: PlanParams) -> float:
         """TCP height [m] to release at: the object's bottom clear of the place bin's rim and of
-        the pile at the spot, within the place point and the place height above it (above the
-        pile, where one stands)."""
+        the pile at the spot, within the place point and the place height above it."""
         pile_top = self.place_floor_z + self.place_pile_m
         low = max(self.place_rim_z, pile_top) + self.held_below_m + params.clearance_m
         return float(np.clip(low, place_z, place_z + params.place_height_m))
 
     def lands_between_fingers(self, release_z: float) -> bool:
         """Would the object, let go at TCP height ``release_z`` [m] onto the pile at its spot,
-        still reach up between the fingertips (within ``DEPART_MARGIN_M``)? Its fall is the gap
-        from its bottom to the pile's top; it reaches ``held_above_m`` above the fingertips."""
+        still reach up between the fingers, its top above the fingertips? Its fall is the gap
+        from its bottom to the pile's top; held, it reaches ``held_above_m`` above the TCP and
+        ``TIP_BELOW_TCP_M`` more above the fingertips."""
         fall = release_z - self.held_below_m - (self.place_floor_z + self.place_pile_m)
-        return fall < self.held_above_m + DEPART_MARGIN_M
+        return fall < self.held_above_m + TIP_BELOW_TCP_M
 
 
 # the fingers stand at the release width from the release on

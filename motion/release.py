@@ -90,7 +90,8 @@ DEPART_MARGIN_M = 0.01
 
 
 def depart_line(kin: ArmKinematics, q_release: FloatArray, params: PlanParams) -> JointTrajectory:
-    """The move straight up from the release at joints ``q_release`` [rad], from rest to rest.
+    """The move straight up from the release at joints ``q_release`` [rad], from rest to rest
+    (a joint move to the pose above; a Cartesian line where its IK does not converge).
 
     An object let go onto a pile in the place bin can stay between the open fingers; a sideways
     move from there (the retreat, or the next action's first move, its fingers closing beside it)

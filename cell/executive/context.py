@@ -92,6 +92,7 @@ class Attempt:
         held_before_release: The gripper still held something when the arm reached the place bin.
         lost_over_place_bin: It did not, but the object left the fingers with the arm over the
             place bin (:mod:`cell.executive.hold_watch`): it fell in, as a released one does.
+        released_at: The place bin's spot the object was let go at (None: not let go yet).
         target: The object the attempt acts on (None until the ladder chose one).
         push: The push, for a push action.
         refusals: The planner's refusals of this attempt (failure kind, reason), in order.
@@ -110,6 +111,7 @@ class Attempt:
     capture_at: StepName | None = None
     held_before_release: bool = False
     lost_over_place_bin: bool = False
+    released_at: int | None = None
     hold_watch: HoldWatch = field(default_factory=HoldWatch)
 
     @property
@@ -154,7 +156,7 @@ class SceneContext:
     cleared: bool = False
     pushes: int = 0
     pushes_in_a_row: int = 0
-    place_fill: PlaceFill = field(default_factory=lambda: PlaceFill([np.zeros(2)], [np.inf]))
+    place_fill: PlaceFill = field(kw_only=True)  # the place bin's spots, empty at the scene's start
 
     def cut_short(self, kind: FailureKind, detail: str, now: float) -> AttemptRecord | None:
         """Close the attempt in progress as failed (a fault ended it); its record, if there was one."""

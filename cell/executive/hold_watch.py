@@ -15,11 +15,14 @@ joints, the arm's kinematics and the configured layout.
 from __future__ import annotations
 
 import asyncio
+import logging
 
 import numpy as np
 
 from cell.executive.rig import Rig
 from core import BinParams, FloatArray
+
+log = logging.getLogger(__name__)
 
 WATCH_PERIOD_S = 0.05  # the width's reading period on hardware [s]
 # A loss bracketed within the place bin's floor inset by this lands in the bin [m]: an object
@@ -54,14 +57,16 @@ class HoldWatch:
             self._task = asyncio.ensure_future(self._read(rig))
 
     async def stop(self) -> None:
-        """Stop reading and wait for the reader to end (its error, if any, is raised here)."""
+        """Stop reading and wait for the reader to end. A reading that failed is logged, never
+        raised: the motion's own outcome is the step's, and the check at the release reads the
+        width again (a watch that stopped early knows less: the loss counts as a slip)."""
         task, self._task = self._task, None
         if task is None:
             return
         task.cancel()
         await asyncio.wait({task})
         if not task.cancelled() and task.exception() is not None:
-            raise task.exception()  # type: ignore[misc]
+            log.warning("the grip's watch beside the transfer failed: %s", task.exception())
 
     async def _read(self, rig: Rig) -> None:
         while True:

@@ -4,7 +4,8 @@ The next frame is captured and perceived while the arm carries its object out
 (:mod:`cell.executive.skills.perceive`). Once that detection is in, a lookahead plans the frame's
 likeliest grasps (each object's grasps in the ranking's order, objects with fewer remembered
 failures first, as the ladder's grasping rungs try them) from where this pick will end: the
-release joints, the fingers at the release opening. It plans on a thread of its own, with its own
+joints its place phase ends at (the release's, or the depart's above it), the fingers at the
+release opening. It plans on a thread of its own, with its own
 kinematics and collision model (pinocchio's data and the model's finger opening are not shared),
 until one grasp plans.
 
@@ -86,7 +87,12 @@ class Lookahead:
     """The next pick's likeliest grasps, planned from this pick's end while the arm places."""
 
     def __init__(
-        self, rig: Rig, q_start: FloatArray, width_m: float, fill: PlaceFill, pending: tuple[int, float]
+        self,
+        rig: Rig,
+        q_start: FloatArray,
+        width_m: float,
+        fill: PlaceFill,
+        pending: tuple[int, float] | None,
     ) -> None:
         self.q_start = np.asarray(q_start, dtype=float)
         self.width_m = width_m
@@ -107,11 +113,12 @@ class Lookahead:
         q_start: FloatArray,
         width_m: float,
         fill: PlaceFill,
-        pending: tuple[int, float],
+        pending: tuple[int, float] | None,
     ) -> Lookahead:
         """Begin planning from joints ``q_start`` [rad], the fingers ``width_m`` [m] apart, once
-        ``job``'s detection is in; each plan releases where ``fill`` has room, the object of
-        this pick (``pending``: its spot and height) let go by then."""
+        ``job``'s detection is in; each plan releases where ``fill`` (a copy: it does not change
+        while the lookahead runs) has room, the object of this pick (``pending``: its spot and
+        height, None where ``fill`` counts it already) let go by then."""
         lookahead = cls(rig, q_start, width_m, fill, pending)
         # The memory as the frame leaves it, taken now: the attempt under way is judged (and its
         # failure remembered) before or after the detection is in, as the threads happen to run.

@@ -2,13 +2,15 @@
 
 Released at one point, a scene's objects stack into a tower: it rises over the rim, the next
 object arriving at the rim's height knocks its top off over the wall, and an object let go on it
-stays between the open fingers. So releases are spread over a grid of spots on the place bin's
-floor (``SPOT_PITCH_M`` apart, ``SPOT_INSET_M`` from the walls, each reachable by a vertical
-release from observe), the next one at the spot with least on it, and the controller keeps, per
-spot, the heights of the objects it let go there (each object's height as perception measured it
-in the pick bin). The release then clears that pile as it clears the rim
+stays between the open fingers. So releases are spread over a grid of spots about the place
+bin's centre (``SPOT_PITCH_M`` apart, ``SPOT_INSET_M`` or more from the walls, each reachable by
+a vertical release from observe, the most central first): the next object goes to the spot with
+least on it among those with room for it as carried (:meth:`PlaceFill.choose`). The controller
+keeps, per spot, the heights of the objects it let go there (each object's top above the pick
+bin's floor as perception measured it: its own height, or more where it lay on another). The
+release then clears that pile as it clears the rim, within the place height
 (:meth:`motion.plan.Carry.release_z`). The estimate only grows: an object that rolled off its
-pile leaves it lower than counted, and the release a little higher than needed.
+pile leaves the release a little higher than needed.
 
 A scene starts with the place bin empty (a new scene's objects are spawned, or brought, into an
 emptied cell).
@@ -114,6 +116,10 @@ class PlaceFill:
         there)."""
         extra = pending[1] if pending is not None and pending[0] == spot else 0.0
         return self.heights[spot] + extra
+
+    def copy(self) -> PlaceFill:
+        """The fill as it stands now, apart from later releases."""
+        return PlaceFill(list(self.spots), list(self.room), list(self.heights))
 
     def nearest(self, xy: FloatArray) -> int:
         """The spot nearest to world point ``xy`` [m] (where a release at ``xy`` let go)."""

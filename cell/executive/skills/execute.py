@@ -87,9 +87,7 @@ class ExecutePhase(Skill):
                 q = np.asarray((await rig.arm.joint_state()).position, dtype=float)
                 if not attempt.held_before_release:
                     attempt.lost_over_place_bin = watch.lost_over_place_bin(rig, q)
-                if attempt.grasp is not None and (attempt.held_before_release or attempt.lost_over_place_bin):
-                    fill = scene.place_fill
-                    fill.released(fill.nearest(rig.kin.fk(q)[:2, 3]), attempt.grasp.object_height)
+                release_xy = rig.kin.fk(q)[:2, 3]
             if name is attempt.capture_at and scene.job is None and scene.frame is None:
                 # The arm has left the camera's view: capture now, perceive while the arm goes on.
                 frame, problem = await rig.capture()
@@ -107,6 +105,10 @@ class ExecutePhase(Skill):
             finally:
                 await watch.stop()
             await beside.join()
+            let_go = attempt.held_before_release or attempt.lost_over_place_bin  # it lies there now
+            if name is StepName.RELEASE and attempt.grasp is not None and let_go:
+                attempt.released_at = scene.place_fill.nearest(release_xy)
+                scene.place_fill.released(attempt.released_at, attempt.grasp.object_height)
             if name in TRANSFER_STEPS:
                 record.windows["transfer_wall"][1] = time.time()
             if run.grip is not None:
@@ -127,9 +129,10 @@ class ExecutePhase(Skill):
 
 
 def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:
-    """Plan the next pick from ``job``'s frame while the arm places this pick's object (from its
-    release joints and opening: where the next plan starts when the retreat is skipped); None for
-    a push, or with ``controller.plan_ahead`` off."""
+    """Plan the next pick from ``job``'s frame while the arm places this pick's object (from the
+    joints its place phase ends at, the release's or the depart's, and the release's opening:
+    where the next plan starts when the retreat is skipped); None for a push, or with
+    ``controller.plan_ahead`` off."""
     attempt, rig = ctx.scene.current_attempt(), ctx.rig
     if attempt.grasp is None or not rig.params.plan_ahead:
         return None
@@ -141,10 +144,13 @@ def plan_ahead(ctx: SkillContext, job: PerceptionJob) -> Lookahead | None:
     release = next((s for s in attempt.steps if s.name == StepName.RELEASE), None)
     if not moves or release is None or release.width_m is None or moves[-1].trajectory is None:
         return None
-    # The object on its way now lies at its spot by the time the next pick releases.
-    fill, q_release = ctx.scene.place_fill, moves[-1].trajectory.positions[-1]
-    pending = (fill.nearest(rig.kin.fk(q_release)[:2, 3]), attempt.grasp.object_height)
-    return Lookahead.start(rig, job, ctx.scene.memory, q_release, release.width_m, fill, pending)
+    # The fill as it stands now (the lookahead reads it when its detection is in, before or after
+    # this pick's release, as the threads happen to run), with this pick's object at its spot.
+    fill, q_end = ctx.scene.place_fill.copy(), moves[-1].trajectory.positions[-1]
+    pending = None
+    if attempt.released_at is None:
+        pending = (fill.nearest(rig.kin.fk(q_end)[:2, 3]), attempt.grasp.object_height)
+    return Lookahead.start(rig, job, ctx.scene.memory, q_end, release.width_m, fill, pending)
 
 
 async def next_known(ctx: SkillContext) -> bool:

@@ -170,7 +170,7 @@ async def plan_first(
     ``perceived`` (the frame the grasps came from) each plan carries its object out at the height
     the frame allows; a grasp ``lookahead`` planned from where the arm stands is taken from it
     (released where the lookahead chose)."""
-    q = (await rig.arm.joint_state()).position
+    q = rig.kin.clip((await rig.arm.joint_state()).position)  # a hair past a limit it stopped at
     width_now = await rig.gripper.width()
     release_clear = None
     if rig.params.concurrency and rig.calibration is not None:

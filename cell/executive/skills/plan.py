@@ -37,7 +37,7 @@ from cell.executive.skills.ladder import Rung
 from cell.executive.steps import joint_move_to
 from cell.executive.table import Outcome
 from core import CellError, FailureKind, FloatArray, JointTrajectory, StepName
-from motion.errors import PlanCollision
+from motion.errors import MotionError
 from motion.plan import Step, check_collisions
 from perception.geometry import region_place
 from perception.report import grasp_json
@@ -240,11 +240,13 @@ def leave_view(rig: Rig, q: FloatArray, opening_m: float) -> JointTrajectory | N
 def checked_rest_move(
     rig: Rig, q_from: FloatArray, q_to: FloatArray, opening_m: float
 ) -> JointTrajectory | None:
-    """A joint move from rest to rest, the fingers ``opening_m`` [m] apart, if clear of the cell."""
-    move = joint_move_to(rig.kin, rig.motion, q_from, q_to, StepName.RETREAT)
+    """A joint move from rest to rest, the fingers ``opening_m`` [m] apart, if it plans and is
+    clear of the cell (None: not). ``q_from`` is clipped to the joint limits first: an arm that
+    stopped at a limit can stand a hair past it."""
     rig.collision.set_opening(opening_m, margin=False)
     try:
+        move = joint_move_to(rig.kin, rig.motion, rig.kin.clip(q_from), q_to, StepName.RETREAT)
         check_collisions(rig.collision, Step(StepName.RETREAT, move), rig.motion.collision_step_s)
-    except PlanCollision:
+    except MotionError:
         return None
     return move

@@ -52,7 +52,9 @@ def test_the_next_spot_is_the_least_loaded_and_an_object_on_its_way_counts() -> 
     assert fill.choose(0.02, pending=(0, 0.05)) == 1  # the pick being placed at 0 loads it
     assert fill.pile_m(1, pending=(1, 0.05)) == pytest.approx(0.11)
     assert fill.nearest(np.array([0.19, 0.01, 0.3])) == 2
-    assert fill.choose(0.05) == 0  # a large object only where it has room: 1 and 2 are too near a wall
+    fill.released(0, 0.05)  # the centre now the most loaded: a large object still goes only there
+    assert fill.choose(0.075) == 0  # room for 0.075 + 0.01: spot 0 alone (1 and 2 too near a wall)
+    assert fill.choose(0.05) == 1  # a smaller one fits at 1, the least loaded of those with room
     assert fill.choose(0.2) == 0  # room nowhere: the most central spot
 
 
