@@ -219,7 +219,8 @@ class Rig:
         observe = np.array(self.kin.spec.observe)
         if self.at_observe(q) or (halted is not None and halted()):
             return
-        move = joint_move_to(self.kin, self.motion, q, observe, "to_observe")
+        # From the joints clipped to the limits: an arm stopped at a limit can stand a hair past it.
+        move = joint_move_to(self.kin, self.motion, self.kin.clip(q), observe, "to_observe")
         self.events.emit(ArmMoving("to_observe", move, self.now()))
         result = await self.arm.execute(move)
         if result.outcome is not ExecutionOutcome.COMPLETED:

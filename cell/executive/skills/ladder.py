@@ -110,7 +110,7 @@ class PushRung(Rung):
             )
         finally:
             rig.charge(time.perf_counter() - t0)
-        q = (await rig.arm.joint_state()).position
+        q = rig.kin.clip((await rig.arm.joint_state()).position)  # a hair past a limit it stopped at
         width_now = await rig.gripper.width()
         for push in pushes:
             plan = plan_one_push(rig, q, push, attempt.refusals, width_now)

@@ -473,3 +473,24 @@ def test_grasps_refused_at_observe_fail_the_attempt_without_a_move(tmp_path: Pat
     cell = make_cell(tmp_path, "ur5", config=dataclasses.replace(config, motion=unreachable))
     assert clear(cell) is Ending.GAVE_UP
     assert cell.arm.executed == []
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_an_arm_a_hair_past_a_joint_limit_still_moves_to_observe(tmp_path: Path, robot: str) -> None:
+    """A stop at a limit can leave a joint a hair past it (YuMi clutter8 seed 1002 faulted on
+    "segment 'to_observe': yumi_joint_1_r position -2.84 exceeds -2.84"): moves start from the
+    joints clipped to the limits."""
+    cell = make_cell(tmp_path, robot)
+    limits = cell.controller.rig.kin.limits
+    past = np.array(cell.arm.spec.observe, dtype=float)
+    past[0] = limits.lower[0] - 1e-4
+
+    async def run() -> None:
+        await cell.start()
+        cell.arm.q = past.copy()
+        await cell.controller.rig.move_to_observe()
+
+    asyncio.run(run())
+    (move,) = cell.arm.executed
+    assert move.positions[0][0] == pytest.approx(limits.lower[0])
+    assert np.abs(cell.arm.q - np.array(cell.arm.spec.observe)).max() < 1e-9
