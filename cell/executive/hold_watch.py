@@ -19,6 +19,7 @@ import logging
 
 import numpy as np
 
+from cell.executive.place_fill import bin_room
 from cell.executive.rig import Rig
 from core import BinParams, FloatArray
 
@@ -32,9 +33,7 @@ PLACE_BIN_INSET_M = 0.02
 
 def over_bin(position: FloatArray, bin_params: BinParams, inset_m: float) -> bool:
     """Is world point ``position`` [m] over ``bin_params``'s floor, inset by ``inset_m`` [m]?"""
-    half = np.asarray(bin_params.inner_size, dtype=float) / 2.0 - inset_m
-    offset = np.abs(np.asarray(position[:2], dtype=float) - np.asarray(bin_params.center, dtype=float))
-    return bool(np.all(offset <= half))
+    return bin_room(position, bin_params) >= inset_m
 
 
 class HoldWatch:

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core import CellLayout, FloatArray
+from core import BinParams, CellLayout, FloatArray
 from motion.errors import MotionError
 from motion.ik import solve_top_down
 from motion.kinematics import ArmKinematics
@@ -47,10 +47,16 @@ def spot_grid(layout: CellLayout) -> list[FloatArray]:
     return sorted(grid, key=lambda xy: float(np.hypot(*(xy - np.asarray(b.center)))))
 
 
+def bin_room(xy: FloatArray, bin_params: BinParams) -> float:
+    """How far world point ``xy`` [m] lies inside ``bin_params``'s nearest wall [m] (negative
+    outside the bin)."""
+    offset = np.abs(np.asarray(xy[:2], dtype=float) - np.asarray(bin_params.center, dtype=float))
+    return float(np.min(np.asarray(bin_params.inner_size, dtype=float) / 2.0 - offset))
+
+
 def wall_distance(xy: FloatArray, layout: CellLayout) -> float:
     """How far world point ``xy`` [m] lies from the nearest wall of ``layout``'s place bin [m]."""
-    b = layout.place_bin
-    return float(np.min(np.asarray(b.inner_size) / 2.0 - np.abs(np.asarray(xy[:2]) - np.asarray(b.center))))
+    return bin_room(xy, layout.place_bin)
 
 
 def reachable_spots(kin: ArmKinematics, layout: CellLayout, release_z: float) -> list[FloatArray]:
